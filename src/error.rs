@@ -1,0 +1,114 @@
+//! Typed errors of the library. The binary adds context with `anyhow`.
+
+use thiserror::Error;
+
+/// Failure of a time integration, with the time and state where it happened.
+#[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
+pub enum IntegrationError {
+    /// The step-size controller asked for a step below the floor `h_min`.
+    #[error("step size underflow at tau = {tau}: h = {h:e} below {h_min:e} (state {state:?})")]
+    StepSizeTooSmall {
+        /// Time of the failure.
+        tau: f64,
+        /// Step size that was requested.
+        h: f64,
+        /// Smallest step size allowed.
+        h_min: f64,
+        /// State at `tau`.
+        state: Vec<f64>,
+    },
+    /// More accepted + rejected steps than `max_steps`.
+    #[error("too many steps ({max_steps}) before reaching tau = {target} (stopped at tau = {tau}, state {state:?})")]
+    TooManySteps {
+        /// Time reached.
+        tau: f64,
+        /// Time that was to be reached.
+        target: f64,
+        /// The step budget.
+        max_steps: u64,
+        /// State at `tau`.
+        state: Vec<f64>,
+    },
+    /// The state (or a stage) became NaN or infinite.
+    #[error("non-finite state at tau = {tau} (state {state:?})")]
+    NonFiniteState {
+        /// Time of the failure.
+        tau: f64,
+        /// Last finite state.
+        state: Vec<f64>,
+    },
+    /// The iteration matrix `I − hγJ` was singular, or a Newton iteration diverged.
+    #[error("linear solve failed at tau = {tau} with h = {h:e} (state {state:?})")]
+    LinearSolveFailed {
+        /// Time of the failure.
+        tau: f64,
+        /// Step size tried.
+        h: f64,
+        /// State at `tau`.
+        state: Vec<f64>,
+    },
+    /// Invalid integrator settings (tolerances, initial state size, ...).
+    #[error("invalid integrator setting {name} = {value}: {expected}")]
+    InvalidSetting {
+        /// Name of the setting.
+        name: &'static str,
+        /// Offending value, formatted.
+        value: String,
+        /// What is allowed.
+        expected: &'static str,
+    },
+}
+
+/// Any error of the library.
+#[derive(Debug, Clone, PartialEq, Error)]
+#[non_exhaustive]
+pub enum Error {
+    /// A model or analysis parameter is out of its valid range.
+    #[error("invalid {name} = {value}: expected {expected}")]
+    InvalidParameter {
+        /// Parameter name as the user spells it (e.g. `l_c`).
+        name: String,
+        /// Offending value, formatted.
+        value: String,
+        /// The valid range, in words.
+        expected: String,
+    },
+    /// The closed interface loop is unstable (`Dp(s)` not Hurwitz).
+    #[error("unstable interface: Dp(s) = {polynomial} has a root with Re >= 0 ({root}); choose gains that make it Hurwitz")]
+    UnstableInterface {
+        /// The characteristic polynomial, formatted.
+        polynomial: String,
+        /// The offending root, formatted.
+        root: String,
+    },
+    /// An integration failed.
+    #[error(transparent)]
+    Integration(#[from] IntegrationError),
+    /// An analysis could not be carried out on the data given.
+    #[error("{analysis}: {reason}")]
+    Analysis {
+        /// Which analysis.
+        analysis: &'static str,
+        /// Why.
+        reason: String,
+    },
+}
+
+impl Error {
+    /// Shorthand for [`Error::InvalidParameter`].
+    pub fn invalid(
+        name: impl Into<String>,
+        value: impl ToString,
+        expected: impl Into<String>,
+    ) -> Self {
+        Error::InvalidParameter {
+            name: name.into(),
+            value: value.to_string(),
+            expected: expected.into(),
+        }
+    }
+}
+
+/// Result alias of the library.
+pub type Result<T, E = Error> = std::result::Result<T, E>;

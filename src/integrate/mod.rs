@@ -1,0 +1,233 @@
+//! Time integrators.
+//!
+//! Two steppers share one interface, [`Stepper`]:
+//! - [`Dopri5`](explicit_rk::Dopri5): Dormand–Prince 5(4), the paper's method
+//!   (explicit; its step on the hybrid system is limited by stability, not accuracy);
+//! - [`Rodas5P`](rosenbrock::Rodas5P): a linearly implicit, L-stable Rosenbrock
+//!   method of order 5 whose step is set by accuracy (the default for stiff models).
+//!
+//! Both optionally carry `k` tangent columns `Y' = J(τ, y) Y` (variational
+//! equations) alongside the state, which the Lyapunov analyses re-orthonormalise
+//! between steps through [`Stepper::set_tangent`]. The driver functions in
+//! [`driver`] sample a stepper at given times (dense output) and locate events.
+
+pub mod driver;
+pub mod explicit_rk;
+pub mod rosenbrock;
+pub mod tableau;
+
+use crate::error::IntegrationError;
+use crate::system::System;
+use serde::{Deserialize, Serialize};
+
+pub use driver::{integrate_to, sample_at, Trajectory};
+
+/// Error tolerances: a component is accepted when
+/// `|err_i| ≤ atol + rtol · max(|y_i|, |y_new,i|)` in the RMS norm (Hairer, Nørsett & Wanner I, §II.4).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Tolerances {
+    /// Relative tolerance.
+    pub rtol: f64,
+    /// Absolute tolerance.
+    pub atol: f64,
+}
+
+impl Default for Tolerances {
+    /// The paper's "tolerance of 1e-7" (Section 4), used as both relative and absolute.
+    fn default() -> Self {
+        Tolerances {
+            rtol: 1e-7,
+            atol: 1e-7,
+        }
+    }
+}
+
+/// Settings shared by all steppers.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct StepperOptions {
+    /// Error tolerances.
+    pub tolerances: Tolerances,
+    /// Initial step size; `None` selects it automatically (Hairer's algorithm).
+    pub h_init: Option<f64>,
+    /// Largest step size allowed (absolute value).
+    pub h_max: f64,
+    /// Budget of steps (accepted + rejected) for one `integrate_to`/`sample_at` call.
+    pub max_steps: u64,
+    /// Whether the tangent columns take part in the error estimate.
+    /// On by default: the Lyapunov exponents are only as accurate as the tangent flow.
+    pub tangent_error_control: bool,
+}
+
+impl Default for StepperOptions {
+    fn default() -> Self {
+        StepperOptions {
+            tolerances: Tolerances::default(),
+            h_init: None,
+            h_max: f64::INFINITY,
+            max_steps: 100_000_000,
+            tangent_error_control: true,
+        }
+    }
+}
+
+/// Work counters carried by every result.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct StepStats {
+    /// Accepted steps.
+    pub accepted: u64,
+    /// Rejected steps.
+    pub rejected: u64,
+    /// Right-hand-side evaluations.
+    pub rhs_evals: u64,
+    /// Jacobian evaluations.
+    pub jacobian_evals: u64,
+    /// LU factorisations of the iteration matrix.
+    pub factorizations: u64,
+    /// Linear solves with a factored matrix (one per right-hand side vector).
+    pub linear_solves: u64,
+}
+
+impl std::ops::AddAssign for StepStats {
+    fn add_assign(&mut self, o: Self) {
+        self.accepted += o.accepted;
+        self.rejected += o.rejected;
+        self.rhs_evals += o.rhs_evals;
+        self.jacobian_evals += o.jacobian_evals;
+        self.factorizations += o.factorizations;
+        self.linear_solves += o.linear_solves;
+    }
+}
+
+/// Which integrator to use.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum Solver {
+    /// Dormand–Prince 5(4) (the paper's method).
+    Dp5,
+    /// Rodas5P Rosenbrock method (step set by accuracy; default).
+    #[default]
+    Stiff,
+}
+
+impl std::fmt::Display for Solver {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(match self {
+            Solver::Dp5 => "dp5",
+            Solver::Stiff => "stiff",
+        })
+    }
+}
+
+/// One-step integrator advancing a state of dimension `n` and, optionally,
+/// `k` tangent columns.
+///
+/// Layout: the tangent is an `n × k` matrix stored column-major
+/// (`tangent[c * n + i]` is component `i` of column `c`).
+pub trait Stepper {
+    /// State dimension `n`.
+    fn dim(&self) -> usize;
+    /// Number of tangent columns `k` (0 for a plain trajectory).
+    fn tangent_columns(&self) -> usize;
+    /// Current time.
+    fn t(&self) -> f64;
+    /// Time at the start of the last accepted step (equals `t()` before the first step).
+    fn t_prev(&self) -> f64;
+    /// Current state (length `n`).
+    fn state(&self) -> &[f64];
+    /// Current tangent columns (length `n k`, column-major).
+    fn tangent(&self) -> &[f64];
+    /// Replace the tangent columns between steps (e.g. after re-orthonormalisation).
+    /// Invalidates dense output of the tangent for the last step.
+    fn set_tangent(&mut self, tangent: &[f64]);
+    /// Take one accepted step, never stepping beyond `t_limit` (in the
+    /// direction of integration, which is the sign of `t_limit - t()`).
+    fn step(&mut self, t_limit: f64) -> Result<(), IntegrationError>;
+    /// Dense output of the **state** at `t ∈ [t_prev, t]` of the last step.
+    fn interpolate(&self, t: f64, out: &mut [f64]);
+    /// Work done so far.
+    fn stats(&self) -> StepStats;
+    /// Step budget of one driver call.
+    fn max_steps(&self) -> u64;
+}
+
+/// Build a stepper for `system` starting at `(t0, y0)` with tangent columns
+/// `tangent0` (`n × k` column-major; empty for none).
+///
+/// # Errors
+/// [`IntegrationError::InvalidSetting`] for non-finite/negative tolerances or
+/// mismatched lengths.
+pub fn make_stepper<'a, S: System + 'a>(
+    solver: Solver,
+    system: S,
+    t0: f64,
+    y0: &[f64],
+    tangent0: &[f64],
+    options: StepperOptions,
+) -> Result<Box<dyn Stepper + 'a>, IntegrationError> {
+    Ok(match solver {
+        Solver::Dp5 => Box::new(explicit_rk::Dopri5::new(system, t0, y0, tangent0, options)?),
+        Solver::Stiff => Box::new(rosenbrock::Rodas5P::new(system, t0, y0, tangent0, options)?),
+    })
+}
+
+/// Validate the settings common to all steppers.
+pub(crate) fn validate(
+    n: usize,
+    y0: &[f64],
+    tangent0: &[f64],
+    options: &StepperOptions,
+) -> Result<(), IntegrationError> {
+    let tol = options.tolerances;
+    if !(tol.rtol > 0.0 && tol.rtol < 1.0) {
+        return Err(IntegrationError::InvalidSetting {
+            name: "rtol",
+            value: tol.rtol.to_string(),
+            expected: "a number in (0, 1)",
+        });
+    }
+    if !(tol.atol > 0.0 && tol.atol < 1.0) {
+        return Err(IntegrationError::InvalidSetting {
+            name: "atol",
+            value: tol.atol.to_string(),
+            expected: "a number in (0, 1)",
+        });
+    }
+    if y0.len() != n {
+        return Err(IntegrationError::InvalidSetting {
+            name: "y0",
+            value: format!("length {}", y0.len()),
+            expected: "length equal to the system dimension",
+        });
+    }
+    if tangent0.len() % n.max(1) != 0 {
+        return Err(IntegrationError::InvalidSetting {
+            name: "tangent0",
+            value: format!("length {}", tangent0.len()),
+            expected: "a multiple of the system dimension",
+        });
+    }
+    if y0.iter().chain(tangent0).any(|v| !v.is_finite()) {
+        return Err(IntegrationError::InvalidSetting {
+            name: "y0",
+            value: format!("{y0:?}"),
+            expected: "finite numbers",
+        });
+    }
+    if !(options.h_max > 0.0) {
+        return Err(IntegrationError::InvalidSetting {
+            name: "h_max",
+            value: options.h_max.to_string(),
+            expected: "a positive number",
+        });
+    }
+    if let Some(h) = options.h_init {
+        if !(h > 0.0 && h.is_finite()) {
+            return Err(IntegrationError::InvalidSetting {
+                name: "h_init",
+                value: h.to_string(),
+                expected: "a positive finite number",
+            });
+        }
+    }
+    Ok(())
+}

@@ -1,0 +1,1 @@
+//! Butcher tableaux as data (stub; filled in by the integrator work).

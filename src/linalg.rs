@@ -1,0 +1,207 @@
+//! Small dense linear algebra on row-major slices.
+//!
+//! Written by hand rather than taken from a crate because every matrix here is
+//! tiny (n ≤ ~10) and factored hundreds of thousands of times per run: the
+//! routines work in caller-owned buffers and never allocate, which general
+//! crates (e.g. `nalgebra`'s dynamic LU, which allocates its permutation and
+//! consumes the matrix) do not offer for runtime-sized matrices.
+
+/// LU factorisation with partial pivoting, `P A = L U`, stored in place.
+#[derive(Debug, Clone)]
+pub struct Lu {
+    n: usize,
+    /// `L` (unit lower, below the diagonal) and `U` (on and above), row-major.
+    lu: Vec<f64>,
+    /// Row permutation: row `i` of `P A` is row `perm[i]` of `A`.
+    perm: Vec<usize>,
+}
+
+impl Lu {
+    /// Workspace for `n × n` matrices.
+    pub fn new(n: usize) -> Self {
+        Lu {
+            n,
+            lu: vec![0.0; n * n],
+            perm: (0..n).collect(),
+        }
+    }
+
+    /// Dimension.
+    pub fn dim(&self) -> usize {
+        self.n
+    }
+
+    /// Factor `a` (row-major `n × n`). Returns `false` if `a` is singular to
+    /// working precision (a zero or non-finite pivot).
+    pub fn factor(&mut self, a: &[f64]) -> bool {
+        let n = self.n;
+        self.lu.copy_from_slice(&a[..n * n]);
+        for (i, p) in self.perm.iter_mut().enumerate() {
+            *p = i;
+        }
+        let lu = &mut self.lu;
+        for k in 0..n {
+            let mut piv = k;
+            let mut best = lu[k * n + k].abs();
+            for i in k + 1..n {
+                let v = lu[i * n + k].abs();
+                if v > best {
+                    best = v;
+                    piv = i;
+                }
+            }
+            if best == 0.0 || !best.is_finite() {
+                return false;
+            }
+            if piv != k {
+                for j in 0..n {
+                    lu.swap(k * n + j, piv * n + j);
+                }
+                self.perm.swap(k, piv);
+            }
+            let inv = 1.0 / lu[k * n + k];
+            for i in k + 1..n {
+                let l = lu[i * n + k] * inv;
+                lu[i * n + k] = l;
+                if l != 0.0 {
+                    for j in k + 1..n {
+                        lu[i * n + j] -= l * lu[k * n + j];
+                    }
+                }
+            }
+        }
+        true
+    }
+
+    /// Solve `A x = b` in place (`b` becomes `x`), using the last factorisation.
+    /// `scratch` must have length ≥ n.
+    pub fn solve_in_place(&self, b: &mut [f64], scratch: &mut [f64]) {
+        let n = self.n;
+        for i in 0..n {
+            scratch[i] = b[self.perm[i]];
+        }
+        for i in 0..n {
+            let mut s = scratch[i];
+            for j in 0..i {
+                s -= self.lu[i * n + j] * scratch[j];
+            }
+            scratch[i] = s;
+        }
+        for i in (0..n).rev() {
+            let mut s = scratch[i];
+            for j in i + 1..n {
+                s -= self.lu[i * n + j] * scratch[j];
+            }
+            scratch[i] = s / self.lu[i * n + i];
+        }
+        b[..n].copy_from_slice(&scratch[..n]);
+    }
+}
+
+/// `y = A x` for row-major `A` (`n × n`).
+#[inline]
+pub fn mat_vec(n: usize, a: &[f64], x: &[f64], y: &mut [f64]) {
+    for i in 0..n {
+        let row = &a[i * n..(i + 1) * n];
+        y[i] = row.iter().zip(x).map(|(r, v)| r * v).sum();
+    }
+}
+
+/// Thin QR of an `n × k` matrix stored **column-major** (`q[c * n + i]`),
+/// by modified Gram–Schmidt with one re-orthogonalisation pass
+/// ("twice is enough", Giraud et al. 2005), so `Q` is orthonormal to working
+/// precision even for the strongly graded columns a stiff tangent flow produces.
+///
+/// On return `q` holds `Q` (orthonormal columns) and `r_diag[c] = R_cc > 0`.
+/// Returns `false` if a column is (numerically) dependent on the previous ones.
+pub fn qr_mgs_in_place(n: usize, k: usize, q: &mut [f64], r_diag: &mut [f64]) -> bool {
+    for c in 0..k {
+        let mut norm_sq_before = 0.0;
+        for i in 0..n {
+            norm_sq_before += q[c * n + i] * q[c * n + i];
+        }
+        for _pass in 0..2 {
+            for p in 0..c {
+                let mut dot = 0.0;
+                for i in 0..n {
+                    dot += q[p * n + i] * q[c * n + i];
+                }
+                for i in 0..n {
+                    q[c * n + i] -= dot * q[p * n + i];
+                }
+            }
+        }
+        let mut norm_sq = 0.0;
+        for i in 0..n {
+            norm_sq += q[c * n + i] * q[c * n + i];
+        }
+        let norm = norm_sq.sqrt();
+        if !(norm > 0.0) || !norm.is_finite() || norm_sq < 1e-300 * norm_sq_before.max(1e-300) {
+            return false;
+        }
+        r_diag[c] = norm;
+        let inv = 1.0 / norm;
+        for i in 0..n {
+            q[c * n + i] *= inv;
+        }
+    }
+    true
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn lu_solves_a_pivoting_system() {
+        // First pivot is zero: needs a row swap.
+        let a = [0.0, 2.0, 1.0, 1.0, 1.0, 1.0, 2.0, 1.0, 3.0];
+        let x_true = [1.0, -2.0, 0.5];
+        let mut b = [0.0; 3];
+        mat_vec(3, &a, &x_true, &mut b);
+        let mut lu = Lu::new(3);
+        assert!(lu.factor(&a));
+        let mut s = [0.0; 3];
+        lu.solve_in_place(&mut b, &mut s);
+        for (x, t) in b.iter().zip(&x_true) {
+            assert!((x - t).abs() < 1e-14, "{x} vs {t}");
+        }
+    }
+
+    #[test]
+    fn lu_reports_singular() {
+        let a = [1.0, 2.0, 2.0, 4.0];
+        assert!(!Lu::new(2).factor(&a));
+    }
+
+    #[test]
+    fn qr_is_orthonormal_and_reproduces_column_norms() {
+        let n = 4;
+        // Strongly graded columns (ratios 1e-8), as after a stiff tangent flow.
+        let mut q = vec![
+            1.0,
+            2.0,
+            3.0,
+            4.0, //
+            1.0,
+            2.0,
+            3.0,
+            4.0 + 1e-8, //
+            0.0,
+            1.0,
+            0.0,
+            1.0,
+        ];
+        let first_norm = (1.0f64 + 4.0 + 9.0 + 16.0).sqrt();
+        let mut r = vec![0.0; 3];
+        assert!(qr_mgs_in_place(n, 3, &mut q, &mut r));
+        assert!((r[0] - first_norm).abs() < 1e-13);
+        for a in 0..3 {
+            for b in 0..3 {
+                let dot: f64 = (0..n).map(|i| q[a * n + i] * q[b * n + i]).sum();
+                let expect = if a == b { 1.0 } else { 0.0 };
+                assert!((dot - expect).abs() < 1e-12, "Q^T Q [{a},{b}] = {dot}");
+            }
+        }
+    }
+}

@@ -1,0 +1,4 @@
+//! `hybridsim` command-line tool (thin layer over the library).
+fn main() {
+    println!("hybridsim");
+}

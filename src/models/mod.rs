@@ -1,0 +1,1 @@
+//! The models: reference and hybrid pendulum, their interface, and test systems.

@@ -1,0 +1,1 @@
+//! Studies: sweeps and the paper's figures.

@@ -1,0 +1,179 @@
+//! The trait every dynamical system implements.
+//!
+//! A system is the right-hand side of an ODE `y' = f(τ, y)` together with its
+//! analytic Jacobian `J = ∂f/∂y`. Integrators and analyses are generic over it.
+//! Matrices are dense, **row-major**, `n × n` slices (`jac[i * n + j] = ∂f_i/∂y_j`).
+
+/// A continuous-time dynamical system `y' = f(τ, y)` with analytic Jacobian.
+///
+/// The second-derivative hooks (`jacobian_directional`, `jacobian_time_derivative`)
+/// are what a Rosenbrock method needs to integrate the variational equations
+/// `Y' = J(τ, y) Y` together with the state while factoring only an `n × n`
+/// matrix; their defaults are central finite differences of the Jacobian and
+/// every model of this crate overrides them with the exact expressions.
+pub trait System: Sync {
+    /// State dimension `n`.
+    fn dim(&self) -> usize;
+
+    /// Right-hand side: `dydt = f(τ, y)`.
+    fn rhs(&self, tau: f64, y: &[f64], dydt: &mut [f64]);
+
+    /// Jacobian `jac = ∂f/∂y (τ, y)`, row-major `n × n`.
+    fn jacobian(&self, tau: f64, y: &[f64], jac: &mut [f64]);
+
+    /// Explicit time derivative `∂f/∂τ (τ, y)`.
+    ///
+    /// Default: central difference with step `1e-6 (1 + |τ|)`.
+    fn time_derivative(&self, tau: f64, y: &[f64], dfdt: &mut [f64]) {
+        let n = self.dim();
+        let h = 1e-6 * (1.0 + tau.abs());
+        let mut fm = vec![0.0; n];
+        self.rhs(tau + h, y, dfdt);
+        self.rhs(tau - h, y, &mut fm);
+        for (d, m) in dfdt.iter_mut().zip(&fm) {
+            *d = (*d - m) / (2.0 * h);
+        }
+    }
+
+    /// Directional derivative of the Jacobian along `v`:
+    /// `dj = Σ_k (∂J/∂y_k) v_k = d/dε J(τ, y + ε v) |_{ε=0}`, row-major `n × n`.
+    ///
+    /// Default: central difference of [`System::jacobian`].
+    fn jacobian_directional(&self, tau: f64, y: &[f64], v: &[f64], dj: &mut [f64]) {
+        let n = self.dim();
+        let norm = v.iter().map(|x| x * x).sum::<f64>().sqrt();
+        if norm == 0.0 {
+            dj.iter_mut().for_each(|x| *x = 0.0);
+            return;
+        }
+        let eps = 1e-6 / norm;
+        let yp: Vec<f64> = y.iter().zip(v).map(|(a, b)| a + eps * b).collect();
+        let ym: Vec<f64> = y.iter().zip(v).map(|(a, b)| a - eps * b).collect();
+        let mut jm = vec![0.0; n * n];
+        self.jacobian(tau, &yp, dj);
+        self.jacobian(tau, &ym, &mut jm);
+        for (d, m) in dj.iter_mut().zip(&jm) {
+            *d = (*d - m) / (2.0 * eps);
+        }
+    }
+
+    /// Explicit time derivative of the Jacobian, `∂J/∂τ`, row-major `n × n`.
+    ///
+    /// Default: central difference of [`System::jacobian`].
+    fn jacobian_time_derivative(&self, tau: f64, y: &[f64], djdt: &mut [f64]) {
+        let n = self.dim();
+        let h = 1e-6 * (1.0 + tau.abs());
+        let mut jm = vec![0.0; n * n];
+        self.jacobian(tau + h, y, djdt);
+        self.jacobian(tau - h, y, &mut jm);
+        for (d, m) in djdt.iter_mut().zip(&jm) {
+            *d = (*d - m) / (2.0 * h);
+        }
+    }
+
+    /// Names of the state variables, in order (used for CSV/JSON columns).
+    fn state_names(&self) -> Vec<String>;
+
+    /// Indices of the components that are angles (wrapped to (−π, π] in
+    /// Poincaré sections and compared by smallest angular distance).
+    fn angle_indices(&self) -> Vec<usize> {
+        Vec::new()
+    }
+
+    /// Period of the explicit time dependence, if the system is periodically
+    /// forced (`2π/Ω`). Such a system's extended phase space has one extra,
+    /// exactly zero, Lyapunov exponent (the time direction).
+    fn forcing_period(&self) -> Option<f64> {
+        None
+    }
+}
+
+impl<S: System + ?Sized> System for &S {
+    fn dim(&self) -> usize {
+        (**self).dim()
+    }
+    fn rhs(&self, tau: f64, y: &[f64], dydt: &mut [f64]) {
+        (**self).rhs(tau, y, dydt)
+    }
+    fn jacobian(&self, tau: f64, y: &[f64], jac: &mut [f64]) {
+        (**self).jacobian(tau, y, jac)
+    }
+    fn time_derivative(&self, tau: f64, y: &[f64], dfdt: &mut [f64]) {
+        (**self).time_derivative(tau, y, dfdt)
+    }
+    fn jacobian_directional(&self, tau: f64, y: &[f64], v: &[f64], dj: &mut [f64]) {
+        (**self).jacobian_directional(tau, y, v, dj)
+    }
+    fn jacobian_time_derivative(&self, tau: f64, y: &[f64], djdt: &mut [f64]) {
+        (**self).jacobian_time_derivative(tau, y, djdt)
+    }
+    fn state_names(&self) -> Vec<String> {
+        (**self).state_names()
+    }
+    fn angle_indices(&self) -> Vec<usize> {
+        (**self).angle_indices()
+    }
+    fn forcing_period(&self) -> Option<f64> {
+        (**self).forcing_period()
+    }
+}
+
+/// Test helpers shared by the models' unit tests: finite-difference checks of
+/// the analytic derivatives.
+#[cfg(test)]
+pub(crate) mod checks {
+    use super::System;
+
+    /// Maximum absolute difference between the analytic Jacobian and a central
+    /// finite difference of the right-hand side, scaled by `1 + |J_ij|`.
+    pub fn jacobian_fd_error<S: System>(sys: &S, tau: f64, y: &[f64]) -> f64 {
+        let n = sys.dim();
+        let mut jac = vec![0.0; n * n];
+        sys.jacobian(tau, y, &mut jac);
+        let mut worst: f64 = 0.0;
+        for k in 0..n {
+            let h = 1e-6 * (1.0 + y[k].abs());
+            let mut yp = y.to_vec();
+            let mut ym = y.to_vec();
+            yp[k] += h;
+            ym[k] -= h;
+            let (mut fp, mut fm) = (vec![0.0; n], vec![0.0; n]);
+            sys.rhs(tau, &yp, &mut fp);
+            sys.rhs(tau, &ym, &mut fm);
+            for i in 0..n {
+                let fd = (fp[i] - fm[i]) / (2.0 * h);
+                worst = worst.max((fd - jac[i * n + k]).abs() / (1.0 + jac[i * n + k].abs()));
+            }
+        }
+        worst
+    }
+
+    /// Maximum scaled difference between an analytic override of
+    /// `jacobian_directional` / `time_derivative` and finite differences.
+    pub fn second_derivative_fd_error<S: System>(sys: &S, tau: f64, y: &[f64], v: &[f64]) -> f64 {
+        let n = sys.dim();
+        let mut dj = vec![0.0; n * n];
+        sys.jacobian_directional(tau, y, v, &mut dj);
+        let eps = 1e-6;
+        let yp: Vec<f64> = y.iter().zip(v).map(|(a, b)| a + eps * b).collect();
+        let ym: Vec<f64> = y.iter().zip(v).map(|(a, b)| a - eps * b).collect();
+        let (mut jp, mut jm) = (vec![0.0; n * n], vec![0.0; n * n]);
+        sys.jacobian(tau, &yp, &mut jp);
+        sys.jacobian(tau, &ym, &mut jm);
+        let mut worst: f64 = 0.0;
+        for i in 0..n * n {
+            let fd = (jp[i] - jm[i]) / (2.0 * eps);
+            worst = worst.max((fd - dj[i]).abs() / (1.0 + dj[i].abs()));
+        }
+        let (mut ft, mut fp, mut fm) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+        sys.time_derivative(tau, y, &mut ft);
+        let h = 1e-6;
+        sys.rhs(tau + h, y, &mut fp);
+        sys.rhs(tau - h, y, &mut fm);
+        for i in 0..n {
+            let fd = (fp[i] - fm[i]) / (2.0 * h);
+            worst = worst.max((fd - ft[i]).abs() / (1.0 + ft[i].abs()));
+        }
+        worst
+    }
+}
