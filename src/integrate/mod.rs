@@ -11,6 +11,7 @@
 //! between steps through [`Stepper::set_tangent`]. The driver functions in
 //! [`driver`] sample a stepper at given times (dense output) and locate events.
 
+pub mod control;
 pub mod driver;
 pub mod explicit_rk;
 pub mod rosenbrock;

@@ -1,0 +1,185 @@
+//! Error norm and step-size control shared by all adaptive steppers.
+//!
+//! Hairer, Nørsett & Wanner, *Solving ODEs I*, §II.4 (error norm, initial
+//! step) and Hairer & Wanner, *Solving ODEs II*, §IV.8 / Gustafsson (PI control).
+
+use super::Tolerances;
+
+/// Safety factor on the optimal step-size ratio.
+pub const SAFETY: f64 = 0.9;
+/// Smallest allowed ratio `h_new / h` after a step.
+pub const MIN_FACTOR: f64 = 0.2;
+/// Largest allowed ratio `h_new / h` after a step.
+pub const MAX_FACTOR: f64 = 10.0;
+/// Largest ratio right after a rejection (Hairer: no growth after a reject).
+pub const MAX_FACTOR_AFTER_REJECT: f64 = 1.0;
+/// Integral-gain exponent of the PI controller is `ALPHA_SCALE / (q + 1)`,
+/// proportional-gain exponent `PI_BETA` (Hairer's DOPRI5 uses β = 0.04, α = 1/5 − 0.75 β).
+pub const PI_BETA: f64 = 0.04;
+
+/// RMS error norm, Hairer I Eq. (4.11):
+/// `‖err‖ = sqrt( (1/n) Σ (err_i / (atol + rtol · max(|y_i|, |ŷ_i|)))² )`.
+///
+/// Only the first `len` components are used (the tangent part can be excluded).
+#[inline]
+pub fn error_norm(err: &[f64], y_old: &[f64], y_new: &[f64], tol: Tolerances, len: usize) -> f64 {
+    if len == 0 {
+        return 0.0;
+    }
+    let mut sum = 0.0;
+    for i in 0..len {
+        let scale = tol.atol + tol.rtol * y_old[i].abs().max(y_new[i].abs());
+        let e = err[i] / scale;
+        sum += e * e;
+    }
+    (sum / len as f64).sqrt()
+}
+
+/// PI step-size controller for an embedded pair whose error estimate is of order `q`
+/// (local error `O(h^{q+1})`).
+///
+/// `h_new = h · SAFETY · ‖err‖^{-α} · ‖err_prev‖^{β}`, clamped to
+/// `[MIN_FACTOR, MAX_FACTOR]`; a step is accepted when `‖err‖ ≤ 1`.
+#[derive(Debug, Clone, Copy)]
+pub struct PiController {
+    alpha: f64,
+    beta: f64,
+    err_prev: f64,
+    rejected_last: bool,
+}
+
+/// Decision of the controller on one step.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct StepDecision {
+    /// Whether the step is accepted.
+    pub accept: bool,
+    /// Step size to try next.
+    pub h_next: f64,
+}
+
+impl PiController {
+    /// Controller for an error estimate of order `q`, with proportional gain `beta`
+    /// (0 gives the classical integral controller).
+    pub fn new(q: u32, beta: f64) -> Self {
+        PiController {
+            alpha: 1.0 / (q as f64 + 1.0) - 0.75 * beta,
+            beta,
+            err_prev: 1e-4,
+            rejected_last: false,
+        }
+    }
+
+    /// Decide on a step of size `h` whose scaled error norm is `err`.
+    pub fn decide(&mut self, h: f64, err: f64) -> StepDecision {
+        if err <= 1.0 {
+            let err = err.max(1e-10);
+            let mut factor = SAFETY * err.powf(-self.alpha) * self.err_prev.powf(self.beta);
+            let max = if self.rejected_last {
+                MAX_FACTOR_AFTER_REJECT
+            } else {
+                MAX_FACTOR
+            };
+            factor = factor.clamp(MIN_FACTOR, max);
+            self.err_prev = err.max(1e-4);
+            self.rejected_last = false;
+            StepDecision {
+                accept: true,
+                h_next: h * factor,
+            }
+        } else {
+            // Rejected: integral control only, never grow.
+            let factor = if err.is_finite() {
+                (SAFETY * err.powf(-self.alpha)).clamp(MIN_FACTOR, 1.0)
+            } else {
+                MIN_FACTOR
+            };
+            self.rejected_last = true;
+            StepDecision {
+                accept: false,
+                h_next: h * factor,
+            }
+        }
+    }
+}
+
+/// Initial step size, Hairer I §II.4 ("Starting step size"), for a method of order `p`.
+///
+/// `f0 = f(t0, y0)`; `eval(t, y, out)` evaluates the right-hand side once more
+/// (the caller counts it). Returns a positive step (the caller applies the direction).
+pub fn initial_step(
+    t0: f64,
+    y0: &[f64],
+    f0: &[f64],
+    direction: f64,
+    p: u32,
+    tol: Tolerances,
+    h_max: f64,
+    mut eval: impl FnMut(f64, &[f64], &mut [f64]),
+) -> f64 {
+    let n = y0.len();
+    let scale = |i: usize| tol.atol + tol.rtol * y0[i].abs();
+    let rms = |v: &[f64]| -> f64 {
+        (v.iter()
+            .enumerate()
+            .map(|(i, x)| (x / scale(i)).powi(2))
+            .sum::<f64>()
+            / n as f64)
+            .sqrt()
+    };
+    let d0 = rms(y0);
+    let d1 = rms(f0);
+    let h0 = if d0 < 1e-5 || d1 < 1e-5 {
+        1e-6
+    } else {
+        0.01 * d0 / d1
+    };
+    let h0 = h0.min(h_max);
+    let y1: Vec<f64> = y0
+        .iter()
+        .zip(f0)
+        .map(|(y, f)| y + direction * h0 * f)
+        .collect();
+    let mut f1 = vec![0.0; n];
+    eval(t0 + direction * h0, &y1, &mut f1);
+    let diff: Vec<f64> = f1.iter().zip(f0).map(|(a, b)| a - b).collect();
+    let d2 = rms(&diff) / h0;
+    let h1 = if d1.max(d2) <= 1e-15 {
+        (h0 * 1e-3).max(1e-6)
+    } else {
+        (0.01 / d1.max(d2)).powf(1.0 / (p as f64 + 1.0))
+    };
+    (100.0 * h0).min(h1).min(h_max)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn error_norm_is_rms_in_tolerance_units() {
+        let tol = Tolerances {
+            rtol: 0.0 + 1e-3,
+            atol: 1e-3,
+        };
+        // y = 0: scale = atol; err = atol in every component -> norm 1.
+        let e = error_norm(&[1e-3, 1e-3], &[0.0, 0.0], &[0.0, 0.0], tol, 2);
+        assert!((e - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn controller_rejects_large_errors_and_shrinks() {
+        let mut c = PiController::new(4, PI_BETA);
+        let d = c.decide(0.1, 4.0);
+        assert!(!d.accept && d.h_next < 0.1 && d.h_next >= 0.1 * MIN_FACTOR);
+        // No growth right after a rejection.
+        let d = c.decide(d.h_next, 1e-6);
+        assert!(d.accept);
+    }
+
+    #[test]
+    fn controller_grows_small_errors_within_bounds() {
+        let mut c = PiController::new(4, 0.0);
+        let d = c.decide(0.1, 1e-12);
+        assert!(d.accept && (d.h_next - 0.1 * MAX_FACTOR).abs() < 1e-12);
+    }
+}
