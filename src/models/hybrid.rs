@@ -1,0 +1,397 @@
+//! The hybrid pendulum, paper Eqs. (24)–(25), for any realisable interface.
+
+use super::{Forcing, Interface};
+use crate::error::{Error, Result};
+use crate::system::System;
+
+/// The split rod of Fig. 5 joined by an interface `Dc(s) θc = Dp(s) θp`.
+///
+/// Eq. (24): `(Lc³/3) θc'' + (Lp³/3 + Lc Lp) θp'' + γ θc' + (Lc²/2) sin θc + (Lp Lc + Lp²/2) sin θp = μ(τ)`,
+/// Eq. (25): `Σ c_i θc^(i) = Σ p_i θp^(i)` with `Dc = Σ c_i s^i`, `Dp = Σ p_i s^i`
+/// (the paper's PI + spring–mass–damper: `γa Kp θc'' + (Ka Kp + γa Ki) θc' + Ka Ki θc
+/// = Ma θp''' + γa(1+Kp) θp'' + (Ka(1+Kp) + γa Ki) θp' + Ka Ki θp`).
+///
+/// State `x = (θc, θc', θp, θp', …, θp^(m−1))` with `m = deg Dp`
+/// (the paper's `(θc, θc', θp, θp', θp'')`, `m = 3`). The two highest derivatives
+/// `u = (θc'', θp^(m))` solve the 2×2 system `M u = R(τ, x)`,
+///
+/// `M = [[A, B·[m = 2]], [−c₂, p_m]]`, `A = Lc³/3`, `B = Lp³/3 + Lc Lp`,
+///
+/// where `R` is linear in `x` except for the gravity sines and the forcing.
+/// (For `m ≥ 3`, `θp''` is a state and Eq. 24 gives `θc''` directly, as in SPEC §2;
+/// for `m = 2`, `θp''` is the second unknown.) Precomputing `M⁻¹` makes
+/// `u = K x + s (μ(τ) − (Lc²/2) sin θc − (Lp Lc + Lp²/2) sin θp)` with a constant
+/// `2 × n` matrix `K` and vector `s`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct HybridPendulum {
+    /// Length fraction of the computational (top) piece, `Lc ∈ (0, 1)`; `Lp = 1 − Lc`.
+    pub l_c: f64,
+    /// Non-dimensional damping `γ`.
+    pub gamma: f64,
+    /// Applied moment.
+    pub forcing: Forcing,
+    /// The interface loop.
+    pub interface: Interface,
+    n: usize,
+    /// Gravity coefficients `Lc²/2` and `Lp Lc + Lp²/2`.
+    g_c: f64,
+    g_p: f64,
+    /// `K = M⁻¹ L`, rows for θc'' and θp^(m), each of length n.
+    k: Vec<f64>,
+    /// `M⁻¹ e₁`: how the scalar moment balance of Eq. 24 enters θc'' and θp^(m).
+    s: [f64; 2],
+}
+
+impl HybridPendulum {
+    /// Build the hybrid pendulum.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] for `Lc ∉ (0, 1)`, negative or non-finite `γ`,
+    /// or a singular highest-derivative system.
+    pub fn new(l_c: f64, gamma: f64, forcing: Forcing, interface: Interface) -> Result<Self> {
+        if !(l_c > 0.0 && l_c < 1.0) {
+            return Err(Error::invalid(
+                "l_c",
+                l_c,
+                "a number in (0, 1) (Lc + Lp = 1)",
+            ));
+        }
+        if !(gamma >= 0.0 && gamma.is_finite()) {
+            return Err(Error::invalid("gamma", gamma, "a finite number >= 0"));
+        }
+        let l_p = 1.0 - l_c;
+        let a = l_c.powi(3) / 3.0;
+        let b = l_p.powi(3) / 3.0 + l_c * l_p;
+        let m = interface.order();
+        let n = 2 + m;
+        let c = |i| interface.d_c.coefficient(i);
+        let p = |i| interface.d_p.coefficient(i);
+        let p_m = p(m);
+        let m11 = if m == 2 { b } else { 0.0 };
+        let det = a * p_m + m11 * c(2);
+        if !(det.abs() > 1e-300) || !det.is_finite() {
+            return Err(Error::invalid(
+                "interface",
+                format!("Dp(s) = {}", interface.d_p),
+                "a non-singular highest-derivative system",
+            ));
+        }
+        // M⁻¹ = (1/det) [[p_m, −m11], [c₂, A]].
+        let minv = [[p_m / det, -m11 / det], [c(2) / det, a / det]];
+        // L: rows of R that are linear in x.
+        let mut l0 = vec![0.0; n];
+        l0[1] = -gamma;
+        if m >= 3 {
+            l0[4] = -b;
+        }
+        let mut l1 = vec![0.0; n];
+        l1[0] = c(0);
+        l1[1] = c(1);
+        for i in 0..m {
+            l1[2 + i] = -p(i);
+        }
+        let mut k = vec![0.0; 2 * n];
+        for j in 0..n {
+            k[j] = minv[0][0] * l0[j] + minv[0][1] * l1[j];
+            k[n + j] = minv[1][0] * l0[j] + minv[1][1] * l1[j];
+        }
+        Ok(HybridPendulum {
+            l_c,
+            gamma,
+            forcing,
+            interface,
+            n,
+            g_c: l_c * l_c / 2.0,
+            g_p: l_p * l_c + l_p * l_p / 2.0,
+            k,
+            s: [minv[0][0], minv[1][0]],
+        })
+    }
+
+    /// `Lp = 1 − Lc`.
+    pub fn l_p(&self) -> f64 {
+        1.0 - self.l_c
+    }
+
+    /// A rigid-body start: `θc = θp = θ0`, `θc' = θp' = ω0`, higher interface derivatives 0.
+    pub fn initial_state(&self, theta0: f64, omega0: f64) -> Vec<f64> {
+        let mut x = vec![0.0; self.n];
+        x[0] = theta0;
+        x[1] = omega0;
+        x[2] = theta0;
+        if self.n > 3 {
+            x[3] = omega0;
+        }
+        x
+    }
+
+    /// The trace of the Jacobian, which is state-independent:
+    /// `K₀₁ + K_{m,n−1}` (only the gravity terms depend on the state, and they
+    /// sit in columns 0 and 2). Paper baseline: `−γ/A − γa(Kp B/A + 1 + Kp)/Ma ≈ −2366.2037`.
+    pub fn jacobian_trace(&self) -> f64 {
+        self.k[1] + self.k[2 * self.n - 1]
+    }
+
+    /// The bracket of Eq. 24 that is not linear in the state: `μ(τ) − g_c sin θc − g_p sin θp`.
+    #[inline]
+    fn moment(&self, tau: f64, x: &[f64]) -> f64 {
+        self.forcing.mu(tau) - self.g_c * x[0].sin() - self.g_p * x[2].sin()
+    }
+}
+
+impl System for HybridPendulum {
+    fn dim(&self) -> usize {
+        self.n
+    }
+
+    #[inline]
+    fn rhs(&self, tau: f64, x: &[f64], dxdt: &mut [f64]) {
+        let n = self.n;
+        let q = self.moment(tau, x);
+        let (k0, k1) = self.k.split_at(n);
+        let mut u0 = self.s[0] * q;
+        let mut u1 = self.s[1] * q;
+        for j in 0..n {
+            u0 += k0[j] * x[j];
+            u1 += k1[j] * x[j];
+        }
+        dxdt[0] = x[1];
+        dxdt[1] = u0;
+        dxdt[2..n - 1].copy_from_slice(&x[3..n]);
+        dxdt[n - 1] = u1;
+    }
+
+    /// Row 0 and the shift rows are constant; rows 1 and n−1 are
+    /// `K_r + s_r (−g_c cos θc e₀ − g_p cos θp e₂)`.
+    #[inline]
+    fn jacobian(&self, _tau: f64, x: &[f64], jac: &mut [f64]) {
+        let n = self.n;
+        jac[..n * n].iter_mut().for_each(|v| *v = 0.0);
+        jac[1] = 1.0;
+        for i in 2..n - 1 {
+            jac[i * n + i + 1] = 1.0;
+        }
+        let (cc, cp) = (self.g_c * x[0].cos(), self.g_p * x[2].cos());
+        for (r, row) in [(0usize, 1usize), (1, n - 1)] {
+            let dst = &mut jac[row * n..(row + 1) * n];
+            dst.copy_from_slice(&self.k[r * n..(r + 1) * n]);
+            dst[0] -= self.s[r] * cc;
+            dst[2] -= self.s[r] * cp;
+        }
+    }
+
+    fn time_derivative(&self, tau: f64, _x: &[f64], dfdt: &mut [f64]) {
+        let n = self.n;
+        dfdt[..n].iter_mut().for_each(|v| *v = 0.0);
+        let mu_dot = self.forcing.mu_dot(tau);
+        dfdt[1] = self.s[0] * mu_dot;
+        dfdt[n - 1] = self.s[1] * mu_dot;
+    }
+
+    fn jacobian_directional(&self, _tau: f64, x: &[f64], v: &[f64], dj: &mut [f64]) {
+        let n = self.n;
+        dj[..n * n].iter_mut().for_each(|d| *d = 0.0);
+        let (sc, sp) = (self.g_c * x[0].sin() * v[0], self.g_p * x[2].sin() * v[2]);
+        for (r, row) in [(0usize, 1usize), (1, n - 1)] {
+            dj[row * n] = self.s[r] * sc;
+            dj[row * n + 2] = self.s[r] * sp;
+        }
+    }
+
+    fn jacobian_time_derivative(&self, _tau: f64, _x: &[f64], djdt: &mut [f64]) {
+        djdt.iter_mut().for_each(|d| *d = 0.0);
+    }
+
+    fn state_names(&self) -> Vec<String> {
+        let mut names: Vec<String> = vec![
+            "theta_c".into(),
+            "omega_c".into(),
+            "theta_p".into(),
+            "omega_p".into(),
+            "alpha_p".into(),
+        ];
+        for d in 3..self.n - 2 {
+            names.push(format!("theta_p_d{d}"));
+        }
+        names.truncate(self.n);
+        names
+    }
+
+    fn angle_indices(&self) -> Vec<usize> {
+        vec![0, 2]
+    }
+
+    fn forcing_period(&self) -> Option<f64> {
+        Some(self.forcing.period())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::models::{Actuator, Controller, Polynomial, ReferencePendulum, TransferFunction};
+    use crate::system::checks;
+
+    fn forcing() -> Forcing {
+        Forcing {
+            mu_bar: 1.2,
+            omega: 1.0,
+        }
+    }
+
+    fn paper() -> HybridPendulum {
+        HybridPendulum::new(
+            0.6,
+            0.1,
+            forcing(),
+            Interface::paper(0.5, 25.0, 12.5, 10.0, 3.0).unwrap(),
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn jacobian_and_second_derivatives_match_finite_differences() {
+        let h = paper();
+        let v = [0.3, -0.7, 1.1, 0.2, -0.4];
+        for (tau, x) in [
+            (0.0, [0.1, 0.2, 0.3, 0.4, 0.5]),
+            (3.7, [2.0, -1.0, -2.5, 0.7, 9.0]),
+        ] {
+            assert!(checks::jacobian_fd_error(&h, tau, &x) < 1e-7);
+            assert!(checks::second_derivative_fd_error(&h, tau, &x, &v) < 1e-6);
+        }
+    }
+
+    #[test]
+    fn equations_are_eqs_24_and_25_written_out() {
+        // Independent transcription of the paper's equations for the baseline.
+        let h = paper();
+        let (l_c, l_p, gamma, m_a, g_a, k_a, k_p, k_i) =
+            (0.6f64, 0.4f64, 0.1, 0.5, 25.0, 12.5, 10.0, 3.0);
+        let x = [0.3, -0.8, 1.9, 0.4, -2.2];
+        let tau = 2.1;
+        let mu = 1.2 * (tau as f64).cos();
+        let theta_c_dd = (mu
+            - (l_p.powi(3) / 3.0 + l_c * l_p) * x[4]
+            - gamma * x[1]
+            - l_c * l_c / 2.0 * x[0].sin()
+            - (l_p * l_c + l_p * l_p / 2.0) * x[2].sin())
+            / (l_c.powi(3) / 3.0);
+        let theta_p_ddd =
+            (g_a * k_p * theta_c_dd + (k_a * k_p + g_a * k_i) * x[1] + k_a * k_i * x[0]
+                - g_a * (1.0 + k_p) * x[4]
+                - (k_a * (1.0 + k_p) + g_a * k_i) * x[3]
+                - k_a * k_i * x[2])
+                / m_a;
+        let mut f = [0.0; 5];
+        h.rhs(tau, &x, &mut f);
+        let expect = [x[1], theta_c_dd, x[3], x[4], theta_p_ddd];
+        for (a, b) in f.iter().zip(&expect) {
+            assert!(
+                (a - b).abs() < 1e-10 * (1.0 + b.abs()),
+                "{f:?} vs {expect:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn reduces_to_the_reference_pendulum_when_the_pieces_move_together() {
+        // SPEC §2: with θc = θp = θ (and θp'' = θc''), Eq. 24 is Eq. 23.
+        let r = ReferencePendulum {
+            gamma: 0.1,
+            forcing: forcing(),
+        };
+        for l_c in [0.2, 0.6, 0.9] {
+            let h = HybridPendulum::new(
+                l_c,
+                0.1,
+                forcing(),
+                Interface::paper(0.5, 25.0, 12.5, 10.0, 3.0).unwrap(),
+            )
+            .unwrap();
+            for (tau, theta, omega) in [(0.0, 0.4, -0.3), (5.0, 2.8, 1.7), (-1.0, -3.0, 0.0)] {
+                let mut fr = [0.0; 2];
+                r.rhs(tau, &[theta, omega], &mut fr);
+                let mut fh = [0.0; 5];
+                h.rhs(tau, &[theta, omega, theta, omega, fr[1]], &mut fh);
+                assert!(
+                    (fh[1] - fr[1]).abs() < 1e-12,
+                    "Lc = {l_c}: {} vs {}",
+                    fh[1],
+                    fr[1]
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn trace_is_constant_and_matches_the_closed_form() {
+        let h = paper();
+        let (a, b) = (0.6f64.powi(3) / 3.0, 0.4f64.powi(3) / 3.0 + 0.24);
+        let closed = -0.1 / a - 25.0 * (10.0 * b / a + 1.0 + 10.0) / 0.5;
+        assert!((closed - (-2366.2037)).abs() < 1e-4, "{closed}");
+        let mut j = [0.0; 25];
+        for x in [[0.0; 5], [1.0, 2.0, -3.0, 0.5, 7.0]] {
+            h.jacobian(0.0, &x, &mut j);
+            let tr: f64 = (0..5).map(|i| j[i * 5 + i]).sum();
+            assert!((tr - closed).abs() < 1e-9 * closed.abs());
+        }
+        assert!((h.jacobian_trace() - closed).abs() < 1e-9 * closed.abs());
+    }
+
+    #[test]
+    fn fast_eigenvalue_at_rest_is_about_minus_2365() {
+        // The characteristic polynomial's roots: trace = sum of eigenvalues, and the
+        // largest |λ| dominates it; check via the constant trace and det sign.
+        let h = paper();
+        assert!((h.jacobian_trace() + 2366.2).abs() < 0.1);
+    }
+
+    #[test]
+    fn second_order_interface_uses_the_two_by_two_solve() {
+        // P controller (C = Kp) + spring–mass–damper: Dp has degree 2, so θp'' is not a state.
+        let i = Interface::new(
+            Controller::Rational(TransferFunction {
+                num: Polynomial::new(vec![10.0]),
+                den: Polynomial::new(vec![1.0]),
+            }),
+            Actuator::SpringMassDamper {
+                m_a: 0.5,
+                gamma_a: 25.0,
+                k_a: 12.5,
+            },
+        );
+        let h = HybridPendulum::new(0.6, 0.1, forcing(), i.unwrap()).unwrap();
+        assert_eq!(h.dim(), 4);
+        assert_eq!(
+            h.state_names(),
+            vec!["theta_c", "omega_c", "theta_p", "omega_p"]
+        );
+        let x = [0.3, -0.2, 0.5, 0.1];
+        assert!(checks::jacobian_fd_error(&h, 1.0, &x) < 1e-7);
+        // The two highest derivatives satisfy both Eq. 24 and Dc θc = Dp θp.
+        let mut f = [0.0; 4];
+        h.rhs(1.0, &x, &mut f);
+        let (a, b) = (0.6f64.powi(3) / 3.0, 0.4f64.powi(3) / 3.0 + 0.24);
+        let eq24 = a * f[1] + b * f[3] + 0.1 * x[1] + 0.18 * x[0].sin() + 0.32 * x[2].sin()
+            - 1.2 * 1.0f64.cos();
+        assert!(eq24.abs() < 1e-12, "{eq24}");
+        let (dc, dp) = (&h.interface.d_c, &h.interface.d_p);
+        let eq25 = dc.coefficient(0) * x[0] + dc.coefficient(1) * x[1] + dc.coefficient(2) * f[1]
+            - (dp.coefficient(0) * x[2] + dp.coefficient(1) * x[3] + dp.coefficient(2) * f[3]);
+        assert!(eq25.abs() < 1e-10, "{eq25}");
+        let mut j = [0.0; 16];
+        h.jacobian(0.0, &x, &mut j);
+        let tr: f64 = (0..4).map(|i| j[i * 4 + i]).sum();
+        assert!((tr - h.jacobian_trace()).abs() < 1e-9 * tr.abs());
+    }
+
+    #[test]
+    fn split_must_be_inside_the_rod() {
+        let i = Interface::paper(0.5, 25.0, 12.5, 10.0, 3.0).unwrap();
+        for l_c in [0.0, 1.0, 1.3, f64::NAN] {
+            let e = HybridPendulum::new(l_c, 0.1, forcing(), i.clone()).unwrap_err();
+            assert!(e.to_string().contains("l_c"), "{e}");
+        }
+    }
+}

@@ -1,0 +1,269 @@
+//! The paper's parameter set, its defaults and its validation.
+
+use super::{Forcing, HybridPendulum, Interface, ReferencePendulum};
+use crate::error::{Error, Result};
+use serde::{Deserialize, Serialize};
+
+/// All parameters of the reference/hybrid pair, named after the paper's symbols
+/// (Section 3.3, Eq. 22). `Default` is the paper's baseline (Section 4) with
+/// `μ̄ = 1.2`, the paper's first chaotic showcase.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct Parameters {
+    /// Forcing amplitude `μ̄` (Eq. 26).
+    pub mu_bar: f64,
+    /// Forcing frequency `Ω` (Eq. 26), > 0.
+    pub omega: f64,
+    /// Damping `γ` (Eq. 22d), ≥ 0.
+    pub gamma: f64,
+    /// Computational piece's length fraction `Lc ∈ (0, 1)` (Eq. 22b); `Lp = 1 − Lc`.
+    pub l_c: f64,
+    /// Actuator mass `Ma` (Eq. 22f), ≥ 0.
+    pub m_a: f64,
+    /// Actuator damping `γa` (Eq. 22f), ≥ 0.
+    pub gamma_a: f64,
+    /// Actuator stiffness `Ka` (Eq. 22f), ≥ 0.
+    pub k_a: f64,
+    /// Proportional gain `Kp` (Eq. 22g), ≥ 0.
+    pub k_p: f64,
+    /// Integral gain `Ki` (Eq. 22g), ≥ 0.
+    pub k_i: f64,
+}
+
+impl Default for Parameters {
+    fn default() -> Self {
+        Parameters {
+            mu_bar: 1.2,
+            omega: 1.0,
+            gamma: 0.1,
+            l_c: 0.6,
+            m_a: 0.5,
+            gamma_a: 25.0,
+            k_a: 12.5,
+            k_p: 10.0,
+            k_i: 3.0,
+        }
+    }
+}
+
+/// Names of the parameters, as accepted in config files (and, with `-` for `_`, as flags).
+pub const PARAMETER_NAMES: [&str; 9] = [
+    "mu_bar", "omega", "gamma", "l_c", "m_a", "gamma_a", "k_a", "k_p", "k_i",
+];
+
+impl Parameters {
+    /// Check every parameter's range and that the interface loop is stable.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] naming the first offending parameter and its
+    /// valid range; [`Error::UnstableInterface`] when `Dp(s)` is not Hurwitz.
+    pub fn validate(&self) -> Result<()> {
+        let checks: [(&str, f64, fn(f64) -> bool, &str); 9] = [
+            (
+                "mu_bar",
+                self.mu_bar,
+                |v| v.abs() <= 1e6,
+                "a finite number with |mu_bar| <= 1e6",
+            ),
+            (
+                "omega",
+                self.omega,
+                |v| v > 0.0 && v <= 1e6,
+                "a number in (0, 1e6]",
+            ),
+            (
+                "gamma",
+                self.gamma,
+                |v| (0.0..=1e6).contains(&v),
+                "a number in [0, 1e6]",
+            ),
+            (
+                "l_c",
+                self.l_c,
+                |v| v > 0.0 && v < 1.0,
+                "a number in (0, 1) (Lc + Lp = 1)",
+            ),
+            (
+                "m_a",
+                self.m_a,
+                |v| (0.0..=1e6).contains(&v),
+                "a number in [0, 1e6]",
+            ),
+            (
+                "gamma_a",
+                self.gamma_a,
+                |v| (0.0..=1e6).contains(&v),
+                "a number in [0, 1e6]",
+            ),
+            (
+                "k_a",
+                self.k_a,
+                |v| (0.0..=1e6).contains(&v),
+                "a number in [0, 1e6]",
+            ),
+            (
+                "k_p",
+                self.k_p,
+                |v| (0.0..=1e6).contains(&v),
+                "a number in [0, 1e6]",
+            ),
+            (
+                "k_i",
+                self.k_i,
+                |v| (0.0..=1e6).contains(&v),
+                "a number in [0, 1e6]",
+            ),
+        ];
+        for (name, value, ok, expected) in checks {
+            if !value.is_finite() || !ok(value) {
+                return Err(Error::invalid(name, value, expected));
+            }
+        }
+        self.interface().map(|_| ())
+    }
+
+    /// The forcing `μ̄ cos(Ωτ)`.
+    pub fn forcing(&self) -> Forcing {
+        Forcing {
+            mu_bar: self.mu_bar,
+            omega: self.omega,
+        }
+    }
+
+    /// The paper's interface (PI controller + spring–mass–damper actuator).
+    ///
+    /// # Errors
+    /// As [`Interface::paper`].
+    pub fn interface(&self) -> Result<Interface> {
+        Interface::paper(self.m_a, self.gamma_a, self.k_a, self.k_p, self.k_i)
+    }
+
+    /// The reference pendulum (Eq. 23).
+    ///
+    /// # Errors
+    /// As [`Parameters::validate`].
+    pub fn reference(&self) -> Result<ReferencePendulum> {
+        self.validate()?;
+        Ok(ReferencePendulum {
+            gamma: self.gamma,
+            forcing: self.forcing(),
+        })
+    }
+
+    /// The hybrid pendulum (Eqs. 24–25).
+    ///
+    /// # Errors
+    /// As [`Parameters::validate`].
+    pub fn hybrid(&self) -> Result<HybridPendulum> {
+        self.validate()?;
+        HybridPendulum::new(self.l_c, self.gamma, self.forcing(), self.interface()?)
+    }
+
+    /// Set a parameter by its config name.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] for an unknown name (with the nearest valid one).
+    pub fn set(&mut self, name: &str, value: f64) -> Result<()> {
+        let slot = match name {
+            "mu_bar" => &mut self.mu_bar,
+            "omega" => &mut self.omega,
+            "gamma" => &mut self.gamma,
+            "l_c" => &mut self.l_c,
+            "m_a" => &mut self.m_a,
+            "gamma_a" => &mut self.gamma_a,
+            "k_a" => &mut self.k_a,
+            "k_p" => &mut self.k_p,
+            "k_i" => &mut self.k_i,
+            _ => {
+                return Err(Error::invalid(
+                    "parameter",
+                    name,
+                    format!(
+                        "one of {} (did you mean `{}`?)",
+                        PARAMETER_NAMES.join(", "),
+                        nearest_name(name, &PARAMETER_NAMES)
+                    ),
+                ));
+            }
+        };
+        *slot = value;
+        Ok(())
+    }
+}
+
+/// The candidate closest to `name` in Levenshtein distance.
+pub fn nearest_name<'a>(name: &str, candidates: &[&'a str]) -> &'a str {
+    candidates
+        .iter()
+        .copied()
+        .min_by_key(|c| levenshtein(name, c))
+        .unwrap_or("")
+}
+
+fn levenshtein(a: &str, b: &str) -> usize {
+    let b: Vec<char> = b.chars().collect();
+    let mut prev: Vec<usize> = (0..=b.len()).collect();
+    for (i, ca) in a.chars().enumerate() {
+        let mut cur = vec![i + 1; b.len() + 1];
+        for (j, cb) in b.iter().enumerate() {
+            cur[j + 1] = (prev[j] + usize::from(ca != *cb))
+                .min(prev[j + 1] + 1)
+                .min(cur[j] + 1);
+        }
+        prev = cur;
+    }
+    prev[b.len()]
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_are_the_paper_baseline_and_valid() {
+        let p = Parameters::default();
+        assert_eq!(
+            (p.l_c, p.m_a, p.gamma, p.gamma_a, p.k_a, p.k_i, p.k_p, p.omega),
+            (0.6, 0.5, 0.1, 25.0, 12.5, 3.0, 10.0, 1.0)
+        );
+        p.validate().unwrap();
+        assert_eq!(p.hybrid().unwrap().jacobian_trace().round(), -2366.0);
+    }
+
+    #[test]
+    fn each_bad_value_names_its_parameter() {
+        for (name, v) in [
+            ("l_c", 1.3),
+            ("l_c", 0.0),
+            ("omega", 0.0),
+            ("gamma", -1.0),
+            ("k_i", f64::NAN),
+            ("mu_bar", f64::INFINITY),
+        ] {
+            let mut p = Parameters::default();
+            p.set(name, v).unwrap();
+            let e = p.validate().unwrap_err().to_string();
+            assert!(e.contains(name), "{e}");
+        }
+    }
+
+    #[test]
+    fn unknown_names_suggest_the_nearest() {
+        let e = Parameters::default()
+            .set("k_ii", 1.0)
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("did you mean `k_i`"), "{e}");
+    }
+
+    #[test]
+    fn config_rejects_unknown_keys() {
+        let e = toml::from_str::<Parameters>("mu_bar = 0.7\nkp = 3\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("kp"), "{e}");
+        let p: Parameters = toml::from_str("mu_bar = 0.7\n").unwrap();
+        assert_eq!(p.mu_bar, 0.7);
+        assert_eq!(p.k_i, 3.0);
+    }
+}
