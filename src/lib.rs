@@ -9,6 +9,10 @@
 //! Pipeline: config → [`models`] → [`integrate`] → samples → [`analysis`] →
 //! results → [`output`].
 #![deny(missing_docs)]
+// `!(x > 0.0)` is used on purpose: unlike `x <= 0.0` it also rejects NaN.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+// Index loops mirror the formulas (sums over i, j) in the numerical kernels.
+#![allow(clippy::needless_range_loop)]
 
 pub mod analysis;
 pub mod error;

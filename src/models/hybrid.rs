@@ -269,8 +269,8 @@ mod tests {
         let (l_c, l_p, gamma, m_a, g_a, k_a, k_p, k_i) =
             (0.6f64, 0.4f64, 0.1, 0.5, 25.0, 12.5, 10.0, 3.0);
         let x = [0.3, -0.8, 1.9, 0.4, -2.2];
-        let tau = 2.1;
-        let mu = 1.2 * (tau as f64).cos();
+        let tau: f64 = 2.1;
+        let mu = 1.2 * tau.cos();
         let theta_c_dd = (mu
             - (l_p.powi(3) / 3.0 + l_c * l_p) * x[4]
             - gamma * x[1]

@@ -46,6 +46,9 @@ impl Default for Parameters {
     }
 }
 
+/// A parameter's name, value, range predicate and range in words.
+type RangeCheck = (&'static str, f64, fn(f64) -> bool, &'static str);
+
 /// Names of the parameters, as accepted in config files (and, with `-` for `_`, as flags).
 pub const PARAMETER_NAMES: [&str; 9] = [
     "mu_bar", "omega", "gamma", "l_c", "m_a", "gamma_a", "k_a", "k_p", "k_i",
@@ -58,7 +61,7 @@ impl Parameters {
     /// [`Error::InvalidParameter`] naming the first offending parameter and its
     /// valid range; [`Error::UnstableInterface`] when `Dp(s)` is not Hurwitz.
     pub fn validate(&self) -> Result<()> {
-        let checks: [(&str, f64, fn(f64) -> bool, &str); 9] = [
+        let checks: [RangeCheck; 9] = [
             (
                 "mu_bar",
                 self.mu_bar,

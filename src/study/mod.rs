@@ -1,1 +1,3 @@
-//! Studies: sweeps and the paper's figures.
+//! Studies: simulations, sweeps and the paper's figures.
+
+pub mod simulate;

@@ -1,0 +1,73 @@
+//! Command-line interface: argument parsing (clap) in two stages — raw flags,
+//! then validated library settings — and thin glue to the library.
+
+mod args;
+mod simulate;
+
+use anyhow::Result;
+use clap::{Parser, Subcommand};
+
+
+/// hybridsim — hybrid simulation theory for a classical nonlinear dynamical system.
+#[derive(Debug, Parser)]
+#[command(name = "hybridsim", version, about, long_about = None)]
+pub struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Integrate the reference and/or hybrid pendulum and write the time series.
+    Simulate(simulate::SimulateArgs),
+}
+
+/// Exit code for bad input (as clap uses for bad flags).
+pub const EXIT_USAGE: u8 = 2;
+/// Exit code for a failed computation.
+pub const EXIT_FAILURE: u8 = 1;
+
+/// Run the parsed command.
+///
+/// # Errors
+/// Anything that stops the command; the caller maps it to an exit code with [`exit_code`].
+pub fn run(cli: Cli) -> Result<()> {
+    match cli.command {
+        Command::Simulate(a) => simulate::run(a),
+    }
+}
+
+/// Whether an error is the user's input (exit 2) or a failure (exit 1).
+pub fn exit_code(err: &anyhow::Error) -> u8 {
+    for cause in err.chain() {
+        if let Some(e) = cause.downcast_ref::<hybridsim::Error>() {
+            return match e {
+                hybridsim::Error::InvalidParameter { .. }
+                | hybridsim::Error::UnstableInterface { .. } => EXIT_USAGE,
+                hybridsim::Error::Integration(hybridsim::IntegrationError::InvalidSetting {
+                    ..
+                }) => EXIT_USAGE,
+                _ => EXIT_FAILURE,
+            };
+        }
+        if let Some(e) = cause.downcast_ref::<hybridsim::IntegrationError>() {
+            return if matches!(e, hybridsim::IntegrationError::InvalidSetting { .. }) {
+                EXIT_USAGE
+            } else {
+                EXIT_FAILURE
+            };
+        }
+        if cause.downcast_ref::<args::UsageError>().is_some() {
+            return EXIT_USAGE;
+        }
+    }
+    EXIT_FAILURE
+}
+
+/// Whether the error is a closed output pipe (e.g. `hybridsim simulate | head`), which is not a failure.
+pub fn is_broken_pipe(err: &anyhow::Error) -> bool {
+    err.chain().any(|c| {
+        c.downcast_ref::<std::io::Error>()
+            .is_some_and(|e| e.kind() == std::io::ErrorKind::BrokenPipe)
+    })
+}
