@@ -1,1 +1,5 @@
-//! The paper's measures, one module per quantity.
+//! The paper's measures, one module per quantity. Analyses never print, plot or touch files.
+
+pub mod lyapunov;
+
+pub use lyapunov::{lyapunov_spectrum, LastExponent, LyapunovSettings, LyapunovSpectrum, QrMethod};

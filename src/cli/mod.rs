@@ -7,7 +7,6 @@ mod simulate;
 use anyhow::Result;
 use clap::{Parser, Subcommand};
 
-
 /// hybridsim — hybrid simulation theory for a classical nonlinear dynamical system.
 #[derive(Debug, Parser)]
 #[command(name = "hybridsim", version, about, long_about = None)]
