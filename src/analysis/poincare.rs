@@ -1,0 +1,212 @@
+//! Poincaré sections (paper Section 4.2; SPEC §4).
+//!
+//! The stroboscopic section samples a periodically forced system once per
+//! forcing period, `τ_k = τ_0 + k · 2π/Ω`, exactly (dense output, no
+//! interpolation between samples of a grid), with angles wrapped to (−π, π].
+
+use crate::error::{Error, Result};
+use crate::integrate::{make_stepper, sample_at, Solver, StepStats, StepperOptions, Tolerances};
+use crate::system::System;
+use serde::{Deserialize, Serialize};
+use std::f64::consts::{PI, TAU};
+
+/// Wrap an angle to (−π, π].
+#[inline]
+pub fn wrap_angle(theta: f64) -> f64 {
+    let w = theta - TAU * ((theta + PI) / TAU).floor();
+    // floor puts +π at −π; the half-open interval is (−π, π].
+    if w <= -PI {
+        w + TAU
+    } else {
+        w
+    }
+}
+
+/// Settings of a stroboscopic section.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct SectionSettings {
+    /// Integrator.
+    pub solver: Solver,
+    /// Tolerances.
+    pub tolerances: Tolerances,
+    /// Time discarded before the first section point (rounded up to whole periods).
+    pub transient: f64,
+    /// End of the run: points are taken at every forcing period up to here (paper: τ = 10000).
+    pub t_end: f64,
+}
+
+impl Default for SectionSettings {
+    /// The paper's run to τ = 10000 with a transient of 500.
+    fn default() -> Self {
+        SectionSettings {
+            solver: Solver::Stiff,
+            tolerances: Tolerances::default(),
+            transient: 500.0,
+            t_end: 10_000.0,
+        }
+    }
+}
+
+/// Points of a stroboscopic section.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct StroboscopicSection {
+    /// Section times `τ_k`.
+    pub times: Vec<f64>,
+    /// Points, one row of `dim` values per time; angle components wrapped.
+    pub points: Vec<f64>,
+    /// The same points with angles **unwrapped** (for rotation numbers).
+    pub unwrapped: Vec<f64>,
+    /// State dimension.
+    pub dim: usize,
+    /// Indices of the wrapped angle components.
+    pub angle_indices: Vec<usize>,
+    /// Forcing period.
+    pub period: f64,
+    /// Settings used.
+    pub settings: SectionSettings,
+    /// Integrator work.
+    pub stats: StepStats,
+}
+
+impl StroboscopicSection {
+    /// Number of points.
+    pub fn len(&self) -> usize {
+        self.times.len()
+    }
+
+    /// Whether the section is empty.
+    pub fn is_empty(&self) -> bool {
+        self.times.is_empty()
+    }
+
+    /// Point `k` (wrapped).
+    pub fn point(&self, k: usize) -> &[f64] {
+        &self.points[k * self.dim..(k + 1) * self.dim]
+    }
+
+    /// The projection on components `(a, b)` as pairs (e.g. (θ, θ′) for the paper's plots).
+    pub fn projection(&self, a: usize, b: usize) -> Vec<(f64, f64)> {
+        (0..self.len())
+            .map(|k| (self.point(k)[a], self.point(k)[b]))
+            .collect()
+    }
+}
+
+/// Stroboscopic section of a periodically forced `system` from `(t0, y0)`.
+///
+/// # Errors
+/// [`Error::InvalidParameter`] for an unforced system or bad settings; integration failures.
+pub fn stroboscopic_section<S: System>(
+    system: &S,
+    t0: f64,
+    y0: &[f64],
+    settings: &SectionSettings,
+) -> Result<StroboscopicSection> {
+    let period = system
+        .forcing_period()
+        .ok_or_else(|| Error::invalid("system", "unforced", "a periodically forced system"))?;
+    if !(settings.transient >= 0.0 && settings.transient.is_finite()) {
+        return Err(Error::invalid(
+            "transient",
+            settings.transient,
+            "a finite number >= 0",
+        ));
+    }
+    if !(settings.t_end.is_finite() && settings.t_end >= t0 + settings.transient + period) {
+        return Err(Error::invalid(
+            "t_end",
+            settings.t_end,
+            format!(
+                "at least transient + one forcing period ({})",
+                t0 + settings.transient + period
+            ),
+        ));
+    }
+    let first = (settings.transient / period).ceil() as usize;
+    let last = ((settings.t_end - t0) / period * (1.0 + 1e-12)).floor() as usize;
+    if last - first > 10_000_000 {
+        return Err(Error::invalid(
+            "t_end",
+            settings.t_end,
+            "at most 1e7 section points",
+        ));
+    }
+    let mut times: Vec<f64> = Vec::with_capacity(last - first + 2);
+    // Start from t0 so the stepper begins there; it is not a section point unless first == 0.
+    if first > 0 {
+        times.push(t0);
+    }
+    times.extend((first..=last).map(|k| t0 + k as f64 * period));
+    let options = StepperOptions {
+        tolerances: settings.tolerances,
+        ..StepperOptions::default()
+    };
+    let mut stepper = make_stepper(settings.solver, system, t0, y0, &[], options)?;
+    let traj = sample_at(stepper.as_mut(), &times)?;
+    let skip = usize::from(first > 0);
+    let dim = system.dim();
+    let angle_indices = system.angle_indices();
+    let unwrapped: Vec<f64> = traj.y[skip * dim..].to_vec();
+    let mut points = unwrapped.clone();
+    for row in points.chunks_mut(dim) {
+        for &a in &angle_indices {
+            row[a] = wrap_angle(row[a]);
+        }
+    }
+    Ok(StroboscopicSection {
+        times: traj.t[skip..].to_vec(),
+        points,
+        unwrapped,
+        dim,
+        angle_indices,
+        period,
+        settings: *settings,
+        stats: traj.stats,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::models::{Forcing, ReferencePendulum};
+
+    #[test]
+    fn wrap_angle_is_half_open() {
+        assert_eq!(wrap_angle(PI), PI);
+        assert!((wrap_angle(-PI) - PI).abs() < 1e-15);
+        assert!((wrap_angle(3.0 * PI) - PI).abs() < 1e-12);
+        assert!((wrap_angle(0.5 + 20.0 * TAU) - 0.5).abs() < 1e-12);
+        assert!((wrap_angle(-0.5 - 7.0 * TAU) + 0.5).abs() < 1e-12);
+    }
+
+    #[test]
+    fn section_has_one_point_per_period_at_exact_times() {
+        let sys = ReferencePendulum {
+            gamma: 0.1,
+            forcing: Forcing {
+                mu_bar: 1.2,
+                omega: 1.0,
+            },
+        };
+        let s = SectionSettings {
+            transient: 50.0,
+            t_end: 1000.0,
+            ..SectionSettings::default()
+        };
+        let sec = stroboscopic_section(&sys, 0.0, &[0.0, 0.0], &s).unwrap();
+        let first = (50.0 / TAU).ceil();
+        let last = (1000.0 / TAU).floor();
+        assert_eq!(sec.len(), (last - first + 1.0) as usize);
+        assert!((sec.times[0] - first * TAU).abs() < 1e-12);
+        for k in 0..sec.len() {
+            assert!(sec.point(k)[0] > -PI && sec.point(k)[0] <= PI);
+        }
+    }
+
+    #[test]
+    fn paper_horizon_gives_just_under_1600_points() {
+        // Paper Section 4.2: τ = 10000 at Ω = 1 gives "just under 1600 points".
+        let last = (10_000.0 / TAU).floor() as usize;
+        assert_eq!(last + 1, 1592);
+    }
+}
