@@ -206,7 +206,20 @@ mod tests {
     #[test]
     fn paper_horizon_gives_just_under_1600_points() {
         // Paper Section 4.2: τ = 10000 at Ω = 1 gives "just under 1600 points".
-        let last = (10_000.0 / TAU).floor() as usize;
-        assert_eq!(last + 1, 1592);
+        let sys = ReferencePendulum {
+            gamma: 0.1,
+            forcing: Forcing {
+                mu_bar: 1.2,
+                omega: 1.0,
+            },
+        };
+        let s = SectionSettings {
+            transient: 0.0,
+            t_end: 10_000.0,
+            ..SectionSettings::default()
+        };
+        let sec = stroboscopic_section(&sys, 0.0, &[0.0, 0.0], &s).unwrap();
+        assert_eq!(sec.len(), 1592);
+        assert_eq!(sec.times[0], 0.0);
     }
 }
