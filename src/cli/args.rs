@@ -20,31 +20,31 @@ pub struct ModelArgs {
     #[arg(long, value_name = "FILE")]
     pub config: Option<PathBuf>,
     /// Forcing amplitude μ̄ [default: 1.2].
-    #[arg(long, allow_negative_numbers = true)]
+    #[arg(long, allow_hyphen_values = true)]
     pub mu_bar: Option<f64>,
     /// Forcing frequency Ω > 0 [default: 1].
-    #[arg(long, allow_negative_numbers = true)]
+    #[arg(long, allow_hyphen_values = true)]
     pub omega: Option<f64>,
     /// Damping γ ≥ 0 [default: 0.1].
-    #[arg(long, allow_negative_numbers = true)]
+    #[arg(long, allow_hyphen_values = true)]
     pub gamma: Option<f64>,
     /// Length fraction of the computational piece, Lc ∈ (0, 1) [default: 0.6].
-    #[arg(long, allow_negative_numbers = true)]
+    #[arg(long, allow_hyphen_values = true)]
     pub l_c: Option<f64>,
     /// Actuator mass Ma ≥ 0 [default: 0.5].
-    #[arg(long, allow_negative_numbers = true)]
+    #[arg(long, allow_hyphen_values = true)]
     pub m_a: Option<f64>,
     /// Actuator damping γa ≥ 0 [default: 25].
-    #[arg(long, allow_negative_numbers = true)]
+    #[arg(long, allow_hyphen_values = true)]
     pub gamma_a: Option<f64>,
     /// Actuator stiffness Ka ≥ 0 [default: 12.5].
-    #[arg(long, allow_negative_numbers = true)]
+    #[arg(long, allow_hyphen_values = true)]
     pub k_a: Option<f64>,
     /// Proportional gain Kp ≥ 0 [default: 10].
-    #[arg(long, allow_negative_numbers = true)]
+    #[arg(long, allow_hyphen_values = true)]
     pub k_p: Option<f64>,
     /// Integral gain Ki ≥ 0 [default: 3].
-    #[arg(long, allow_negative_numbers = true)]
+    #[arg(long, allow_hyphen_values = true)]
     pub k_i: Option<f64>,
 }
 
@@ -124,10 +124,10 @@ pub struct SolverArgs {
     #[arg(long, value_enum, default_value_t = SolverChoice::Stiff)]
     pub solver: SolverChoice,
     /// Relative tolerance, in (0, 1).
-    #[arg(long, default_value_t = 1e-7, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = 1e-7, allow_hyphen_values = true)]
     pub rtol: f64,
     /// Absolute tolerance, in (0, 1).
-    #[arg(long, default_value_t = 1e-7, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = 1e-7, allow_hyphen_values = true)]
     pub atol: f64,
 }
 
@@ -161,16 +161,16 @@ impl SolverArgs {
 #[derive(Debug, Clone, Args)]
 pub struct InitialArgs {
     /// Initial angle θ0 of both systems (θc = θp = θ0 in the hybrid).
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
     pub theta0: f64,
     /// Initial angular velocity θ0' of both systems.
-    #[arg(long, default_value_t = 0.0, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = 0.0, allow_hyphen_values = true)]
     pub omega0: f64,
     /// Full hybrid initial state, comma-separated (θc, θc', θp, θp', θp''), overriding θ0/θ0'.
     #[arg(
         long,
         value_delimiter = ',',
-        allow_negative_numbers = true,
+        allow_hyphen_values = true,
         value_name = "X,..."
     )]
     pub hybrid_state: Option<Vec<f64>>,

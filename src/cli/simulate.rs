@@ -21,10 +21,10 @@ pub struct SimulateArgs {
     #[arg(long, value_enum, default_value_t = SystemChoice::Both)]
     system: SystemChoice,
     /// End time τ_end.
-    #[arg(long, default_value_t = 100.0, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = 100.0, allow_hyphen_values = true)]
     t_end: f64,
     /// Output interval Δτ_out.
-    #[arg(long, default_value_t = 0.1, allow_negative_numbers = true)]
+    #[arg(long, default_value_t = 0.1, allow_hyphen_values = true)]
     dt_out: f64,
     /// Output format.
     #[arg(long, value_enum, default_value_t = Format::Csv)]

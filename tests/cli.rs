@@ -1,0 +1,181 @@
+//! End-to-end tests of the `hybridsim` binary.
+
+use std::path::Path;
+use std::process::{Command, Output};
+
+fn hybridsim(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_hybridsim"))
+        .args(args)
+        .output()
+        .expect("binary runs")
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// Parse a CSV written by `simulate`: (header, rows), skipping `#` comments.
+fn parse_csv(text: &str) -> (Vec<String>, Vec<Vec<f64>>) {
+    let mut lines = text.lines().filter(|l| !l.starts_with('#'));
+    let header = lines
+        .next()
+        .expect("header")
+        .split(',')
+        .map(String::from)
+        .collect();
+    let rows = lines
+        .map(|l| {
+            l.split(',')
+                .map(|v| v.parse::<f64>().expect("number"))
+                .collect()
+        })
+        .collect();
+    (header, rows)
+}
+
+#[test]
+fn bad_inputs_get_one_line_errors_with_exit_code_2() {
+    let dir = tempfile::tempdir().unwrap();
+    let cfg = dir.path().join("bad.toml");
+    std::fs::write(&cfg, "mu_bar = 0.7\nkp = 3\n").unwrap();
+    let cfg = cfg.to_str().unwrap();
+    let cases: Vec<(Vec<&str>, &str)> = vec![
+        (vec!["simulate", "--l-c", "1.3"], "l_c"),
+        (vec!["simulate", "--rtol", "-1e-6"], "rtol"),
+        (vec!["simulate", "--mu-bar", "NaN"], "mu_bar"),
+        (
+            vec!["simulate", "--m-a", "100", "--k-p", "0", "--k-i", "100"],
+            "unstable interface",
+        ),
+        (
+            vec!["simulate", "--k-p", "0", "--k-i", "0"],
+            "non-zero loop gain",
+        ),
+        (vec!["simulate", "--solver", "rk4"], "rk4"),
+        (vec!["simulate", "--bogus"], "--bogus"),
+        (vec!["simulate", "--config", cfg], "kp"),
+        (vec!["simulate", "--t-end", "-5"], "t_end"),
+        (vec!["simulate", "--dt-out", "0"], "dt_out"),
+        (vec!["simulate", "--theta0", "inf"], "theta0"),
+        (
+            vec!["simulate", "--system", "hybrid", "--hybrid-state", "1,2"],
+            "hybrid initial state",
+        ),
+    ];
+    for (args, needle) in cases {
+        let o = hybridsim(&args);
+        let err = stderr(&o);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(err.contains(needle), "{args:?}: {err}");
+        assert_eq!(
+            err.trim_end().lines().count(),
+            1,
+            "{args:?}: not one line: {err}"
+        );
+        assert!(!err.contains("panicked"), "{args:?}: {err}");
+    }
+    let o = hybridsim(&["simulate", "--config", cfg]);
+    assert!(stderr(&o).contains("did you mean `k_p`"), "{}", stderr(&o));
+}
+
+#[test]
+fn simulate_writes_named_csv_columns_and_finite_values() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("both.csv");
+    let o = hybridsim(&[
+        "simulate",
+        "--mu-bar",
+        "0.7",
+        "--t-end",
+        "20",
+        "--dt-out",
+        "0.5",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let text = std::fs::read_to_string(&out).unwrap();
+    let (header, rows) = parse_csv(&text);
+    assert_eq!(
+        header,
+        ["tau", "theta", "omega", "theta_c", "omega_c", "theta_p", "omega_p", "alpha_p"]
+    );
+    assert_eq!(rows.len(), 41);
+    assert_eq!(rows[40][0], 20.0);
+    assert!(rows.iter().flatten().all(|v| v.is_finite()));
+    // Starts at rest: the initial state is recorded and is zero.
+    assert!(text.contains("# initial state reference: 0 0"));
+    assert!(rows[0][1..].iter().all(|&v| v == 0.0));
+    // The forced pendulum moves.
+    assert!(rows[40][1].abs() > 1e-3);
+    assert!(!Path::new(&dir.path().join(".both.csv.tmp")).exists());
+}
+
+#[test]
+fn simulate_json_has_columns_per_state_variable() {
+    let o = hybridsim(&[
+        "simulate",
+        "--system",
+        "reference",
+        "--t-end",
+        "5",
+        "--dt-out",
+        "1",
+        "--format",
+        "json",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let v: serde_json::Value = serde_json::from_slice(&o.stdout).unwrap();
+    assert_eq!(v["reference"]["tau"].as_array().unwrap().len(), 6);
+    assert_eq!(v["reference"]["theta"].as_array().unwrap().len(), 6);
+    assert!(v["hybrid"].is_null());
+    assert_eq!(v["parameters"]["k_i"], 3.0);
+    assert!(v["reference"]["stats"]["accepted"].as_u64().unwrap() > 0);
+}
+
+#[test]
+fn dp5_and_stiff_agree_through_the_cli() {
+    let run = |solver: &str| {
+        let o = hybridsim(&[
+            "simulate", "--system", "hybrid", "--mu-bar", "0.7", "--t-end", "30", "--dt-out", "10",
+            "--solver", solver, "--rtol", "1e-10", "--atol", "1e-10",
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        parse_csv(&String::from_utf8(o.stdout).unwrap()).1
+    };
+    let (a, b) = (run("dp5"), run("stiff"));
+    for (ra, rb) in a.iter().zip(&b) {
+        for (x, y) in ra.iter().zip(rb) {
+            assert!((x - y).abs() < 1e-6 * (1.0 + y.abs()), "{ra:?} vs {rb:?}");
+        }
+    }
+}
+
+#[test]
+fn closed_pipe_is_not_an_error() {
+    use std::io::Read;
+    use std::process::Stdio;
+    let mut child = Command::new(env!("CARGO_BIN_EXE_hybridsim"))
+        .args(["simulate", "--t-end", "2000", "--dt-out", "0.01"])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut first = [0u8; 64];
+    child
+        .stdout
+        .as_mut()
+        .unwrap()
+        .read_exact(&mut first)
+        .unwrap();
+    drop(child.stdout.take());
+    let status = child.wait().unwrap();
+    let mut err = String::new();
+    child
+        .stderr
+        .take()
+        .unwrap()
+        .read_to_string(&mut err)
+        .unwrap();
+    assert!(status.success(), "{err}");
+}
