@@ -1,1 +1,11 @@
 //! The paper's measures, one module per quantity.
+
+pub mod angle;
+pub mod classify;
+pub mod dimension;
+pub mod norms;
+
+pub use angle::{angle_difference, wrap_angle};
+pub use classify::{classify, detect_period, rotation, Classification, ClassifySettings, Regime};
+pub use dimension::{lyapunov_dimension, lyapunov_dimension_with_errors, LyapunovDimension};
+pub use norms::{hybrid_l2_error, l2_error, E2Accumulator, E2hAccumulator, L2ErrorSeries};
