@@ -351,6 +351,7 @@ pub fn rotation(tau: &[f64], theta_unwrapped: &[f64], omega: f64) -> Result<Rota
 mod tests {
     use super::*;
     use crate::analysis::angle::wrap_angle;
+    use std::f64::consts::PI;
 
     /// Small xorshift64* generator so the tests need no RNG crate.
     struct XorShift(u64);
@@ -390,7 +391,7 @@ mod tests {
         // One point sits on ±π: angle-aware distances must see it as one point.
         let s: Vec<[f64; 2]> = (0..300)
             .map(|k| match k % 3 {
-                0 => [if k % 2 == 0 { 3.141_592 } else { -3.141_592 }, 0.5],
+                0 => [if k % 2 == 0 { PI - 1e-7 } else { -PI + 1e-7 }, 0.5],
                 1 => [1.0, -0.7],
                 _ => [-2.0, 2.1],
             })

@@ -71,8 +71,8 @@ pub struct RadiusGrid {
     pub decades: f64,
     /// Radii per decade. Default 12.
     pub per_decade: usize,
-    /// Pair budget for the automatic `r_max`. Default 10⁸ (about a second
-    /// on two cores).
+    /// Pair budget for the automatic `r_max`. Default 3·10⁷ (about a
+    /// second on one core).
     pub max_pairs: u64,
 }
 
@@ -83,7 +83,7 @@ impl Default for RadiusGrid {
             r_min: None,
             decades: 4.0,
             per_decade: 12,
-            max_pairs: 100_000_000,
+            max_pairs: 30_000_000,
         }
     }
 }
@@ -147,7 +147,7 @@ impl Default for ScalingRegion {
 }
 
 /// Settings of [`correlation_sum`] and [`correlation_exponent`].
-#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(default)]
 pub struct CorrelationSettings {
     /// Distance. Default Euclidean.
@@ -159,8 +159,20 @@ pub struct CorrelationSettings {
     /// The fit region.
     pub scaling: ScalingRegion,
     /// A fitted `ν` below this marks the set as degenerate (finitely many
-    /// points at this resolution). Default 0.05 (used when 0).
+    /// points at this resolution). Default 0.05; 0 disables the check.
     pub degenerate_below: f64,
+}
+
+impl Default for CorrelationSettings {
+    fn default() -> Self {
+        Self {
+            metric: Metric::default(),
+            periodic: Vec::new(),
+            radii: RadiusGrid::default(),
+            scaling: ScalingRegion::default(),
+            degenerate_below: 0.05,
+        }
+    }
 }
 
 /// `C(r)` on a grid of radii, with how it was obtained.
@@ -418,9 +430,9 @@ fn budget_radius(p: &Prepared, metric: Metric, budget: u64) -> f64 {
 
 /// The box grid: points sorted by cell, one entry per occupied cell.
 struct Grid {
-    /// Point indices in cell order.
-    order: Vec<usize>,
-    /// Occupied cells: key and start in `order` (plus a sentinel end).
+    /// Coordinates in cell order (a contiguous copy, for cache locality).
+    coords: Vec<f64>,
+    /// Occupied cells: key and first point in cell order (plus a sentinel end).
     keys: Vec<u64>,
     starts: Vec<usize>,
     /// Per grid axis: coordinate, cell width, cell count, periodic?
@@ -488,7 +500,10 @@ impl Grid {
         }
         starts.push(keyed.len());
         Grid {
-            order: keyed.into_iter().map(|(_, k)| k).collect(),
+            coords: keyed
+                .iter()
+                .flat_map(|&(_, k)| p.point(k).iter().copied())
+                .collect(),
             keys,
             starts,
             axes,
@@ -618,33 +633,51 @@ fn sum_prepared(p: &Prepared, settings: &CorrelationSettings) -> Result<Correlat
 
     let grid = Grid::new(p, r_max);
     let nb = thresholds.len();
+    let dim = p.dim;
+    // Bin of a distance key: a guess from the log spacing, corrected against
+    // the exact thresholds (no branchy binary search in the hot loop).
+    let key_power = match metric {
+        Metric::Euclidean => 2.0,
+        Metric::Max => 1.0,
+    };
+    let dl = (l1 - l0) / steps as f64;
+    let bin = |d: f64| -> usize {
+        if d <= thresholds[0] {
+            return 0;
+        }
+        let guess = ((d.ln() / key_power - l0) / dl).ceil();
+        let mut k = (guess.max(0.0) as usize).min(steps);
+        while k > 0 && thresholds[k - 1] >= d {
+            k -= 1;
+        }
+        while thresholds[k] < d {
+            k += 1;
+        }
+        k
+    };
     let (hist, evals) = (0..grid.keys.len())
         .into_par_iter()
         .fold(
             || (vec![0u64; nb], 0u64, Vec::new()),
             |(mut hist, mut evals, mut neigh), c| {
                 grid.neighbours(c, &mut neigh);
-                let own = &grid.order[grid.starts[c]..grid.starts[c + 1]];
-                for (a, &i) in own.iter().enumerate() {
-                    let xi = p.point(i);
-                    let mut visit = |j: usize| {
-                        let d = distance_key(xi, p.point(j), &p.periods, metric);
-                        if d <= top {
-                            hist[thresholds.partition_point(|&t| t < d)] += 1;
+                let cell = |c: usize| &grid.coords[grid.starts[c] * dim..grid.starts[c + 1] * dim];
+                let own = cell(c);
+                for (a, xi) in own.chunks_exact(dim).enumerate() {
+                    let mut visit = |block: &[f64]| {
+                        for xj in block.chunks_exact(dim) {
+                            let d = distance_key(xi, xj, &p.periods, metric);
+                            if d <= top {
+                                hist[bin(d)] += 1;
+                            }
                         }
+                        evals += (block.len() / dim) as u64;
                     };
-                    // Own cell: pairs after `a`; other cells: those with a larger
-                    // key, so each unordered pair is visited once.
-                    for &j in &own[a + 1..] {
-                        visit(j);
-                    }
-                    evals += (own.len() - a - 1) as u64;
+                    // Own cell: the points after this one; other cells: those
+                    // with a larger key, so each unordered pair is seen once.
+                    visit(&own[(a + 1) * dim..]);
                     for &nc in neigh.iter().filter(|&&nc| nc > c) {
-                        let other = &grid.order[grid.starts[nc]..grid.starts[nc + 1]];
-                        for &j in other {
-                            visit(j);
-                        }
-                        evals += other.len() as u64;
+                        visit(cell(nc));
                     }
                 }
                 (hist, evals, neigh)
@@ -732,11 +765,6 @@ pub fn fit_scaling_region(
     region: &ScalingRegion,
     degenerate_below: f64,
 ) -> ExponentEstimate {
-    let degenerate_below = if degenerate_below > 0.0 {
-        degenerate_below
-    } else {
-        0.05
-    };
     let lr: Vec<f64> = sum.radii.iter().map(|r| r.ln()).collect();
     let lc: Vec<f64> = sum
         .correlation
@@ -952,9 +980,25 @@ mod tests {
         counts
     }
 
-    fn fitted(e: &CorrelationExponent) -> &ScalingFit {
-        e.fit()
-            .unwrap_or_else(|| panic!("no fit: {:?}", e.estimate))
+    /// The fit, echoed for `--nocapture` runs (the measured values in reviews).
+    fn fitted<'a>(label: &str, e: &'a CorrelationExponent) -> &'a ScalingFit {
+        let f = e
+            .fit()
+            .unwrap_or_else(|| panic!("{label}: no fit: {:?}", e.estimate));
+        eprintln!(
+            "{label}: nu = {:.4} ± {:.4} (OLS stderr {:.4}, local slopes {:.3}..{:.3}) \
+             over [{:.2e}, {:.2e}] ({} radii, >= {} pairs)",
+            f.exponent,
+            f.uncertainty,
+            f.stderr,
+            f.local_slope_min,
+            f.local_slope_max,
+            f.r_min,
+            f.r_max,
+            f.n_points,
+            f.min_pair_count
+        );
+        f
     }
 
     #[test]
@@ -967,7 +1011,7 @@ mod tests {
             })
             .collect();
         let e = correlation_exponent(&pts, &CorrelationSettings::default()).unwrap();
-        let f = fitted(&e);
+        let f = fitted("line", &e);
         assert!((f.exponent - 1.0).abs() < 0.05, "{f:?}");
         assert!(f.r_max / f.r_min >= 10.0);
     }
@@ -979,21 +1023,25 @@ mod tests {
             .map(|_| [rng.next_f64(), rng.next_f64()])
             .collect();
         let e = correlation_exponent(&pts, &CorrelationSettings::default()).unwrap();
-        let f = fitted(&e);
+        let f = fitted("square", &e);
         assert!((f.exponent - 2.0).abs() < 0.1, "{f:?}");
         let s = CorrelationSettings {
             metric: Metric::Max,
             ..Default::default()
         };
         let f = correlation_exponent(&pts, &s).unwrap();
-        assert!((fitted(&f).exponent - 2.0).abs() < 0.1, "{:?}", f.estimate);
+        assert!(
+            (fitted("square max-norm", &f).exponent - 2.0).abs() < 0.1,
+            "{:?}",
+            f.estimate
+        );
     }
 
     #[test]
     fn henon_attractor() {
         let pts = henon(50_000);
         let e = correlation_exponent(&pts, &CorrelationSettings::default()).unwrap();
-        let f = fitted(&e);
+        let f = fitted("henon 5e4", &e);
         assert!((f.exponent - 1.22).abs() < 0.05, "{f:?}");
         assert!(f.uncertainty < 0.1, "{f:?}");
     }
@@ -1003,7 +1051,7 @@ mod tests {
         // About as many points as the paper's Poincaré sections (≈1591).
         let pts = henon(1600);
         let e = correlation_exponent(&pts, &CorrelationSettings::default()).unwrap();
-        let f = fitted(&e);
+        let f = fitted("henon 1600", &e);
         assert!((f.exponent - 1.22).abs() < 0.1, "{f:?}");
     }
 
@@ -1018,7 +1066,7 @@ mod tests {
             ..Default::default()
         };
         let e = correlation_exponent(&pts, &s).unwrap();
-        let f = fitted(&e);
+        let f = fitted("henon 2e4 fixed [1e-3, 1e-1]", &e);
         assert_eq!(f.region, "fixed");
         assert!(f.r_min >= 1e-3 && f.r_max <= 1e-1);
         assert!((f.exponent - 1.22).abs() < 0.06, "{f:?}");
@@ -1180,8 +1228,8 @@ mod tests {
         let sum = e.sum.as_ref().unwrap();
         assert!(sum.r_max_from_pair_budget);
         let counted = *sum.pair_counts.last().unwrap();
-        assert!(counted > 20_000_000 && counted < 500_000_000, "{counted}");
-        let f = fitted(&e);
+        assert!(counted > 5_000_000 && counted < 150_000_000, "{counted}");
+        let f = fitted("henon 1e5", &e);
         assert!((f.exponent - 1.22).abs() < 0.05, "{f:?}");
         eprintln!(
             "henon 1e5: nu = {:.4} ± {:.4} (stderr {:.4}) over [{:.2e}, {:.2e}] ({} radii), \
