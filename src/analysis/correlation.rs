@@ -1208,6 +1208,32 @@ mod tests {
     }
 
     #[test]
+    fn angles_across_the_branch_cut() {
+        // A 1-D set on the circle, clustered around θ = ±π: only the periodic
+        // distance sees one arc rather than two distant pieces.
+        let mut rng = XorShift(8);
+        let pts: Vec<[f64; 2]> = (0..5000)
+            .map(|_| {
+                let t = rng.next_f64() - 0.5;
+                [
+                    crate::analysis::angle::wrap_angle(std::f64::consts::PI + t),
+                    0.3 * t,
+                ]
+            })
+            .collect();
+        let s = CorrelationSettings {
+            periodic: vec![PeriodicComponent::angle(0)],
+            ..Default::default()
+        };
+        let e = correlation_exponent(&pts, &s).unwrap();
+        let f = fitted("arc across ±π", &e);
+        assert!((f.exponent - 1.0).abs() < 0.05, "{f:?}");
+        // Diameter: the arc is 1 rad long in θ, not 2π.
+        let d = e.sum.as_ref().unwrap().diameter;
+        assert!(d < 3.5, "{d}");
+    }
+
+    #[test]
     fn full_range_saturates_at_paper_normalisation() {
         let mut rng = XorShift(6);
         let pts: Vec<[f64; 3]> = (0..500)

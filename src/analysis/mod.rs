@@ -7,10 +7,14 @@ pub mod dimension;
 pub mod norms;
 
 pub use angle::{angle_difference, wrap_angle};
-pub use classify::{classify, detect_period, rotation, Classification, ClassifySettings, Regime};
+pub use classify::{
+    classify, detect_period, rotation, Classification, ClassifySettings, LambdaEstimate, Regime,
+    Rotation,
+};
 pub use correlation::{
-    correlation_exponent, correlation_sum, CorrelationExponent, CorrelationSettings,
-    CorrelationSum, ExponentEstimate, Metric, PeriodicComponent, ScalingFit, ScalingRegion,
+    correlation_exponent, correlation_sum, fit_scaling_region, CorrelationExponent,
+    CorrelationSettings, CorrelationSum, ExponentEstimate, Metric, PeriodicComponent, ScalingFit,
+    ScalingRegion,
 };
 pub use dimension::{lyapunov_dimension, lyapunov_dimension_with_errors, LyapunovDimension};
 pub use norms::{hybrid_l2_error, l2_error, E2Accumulator, E2hAccumulator, L2ErrorSeries};
