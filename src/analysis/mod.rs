@@ -1,6 +1,24 @@
 //! The paper's measures, one module per quantity. Analyses never print, plot or touch files.
 
+pub mod angle;
+pub mod classify;
+pub mod correlation;
+pub mod dimension;
 pub mod lyapunov;
+pub mod norms;
 pub mod poincare;
 
+pub use angle::{angle_difference, wrap_angle};
+pub use classify::{
+    classify, detect_period, rotation, Classification, ClassifySettings, LambdaEstimate, Regime,
+    Rotation,
+};
+pub use correlation::{
+    correlation_exponent, correlation_sum, fit_scaling_region, CorrelationExponent,
+    CorrelationSettings, CorrelationSum, ExponentEstimate, Metric, PeriodicComponent, ScalingFit,
+    ScalingRegion,
+};
+pub use dimension::{lyapunov_dimension, lyapunov_dimension_with_errors, LyapunovDimension};
 pub use lyapunov::{lyapunov_spectrum, LastExponent, LyapunovSettings, LyapunovSpectrum, QrMethod};
+pub use norms::{hybrid_l2_error, l2_error, E2Accumulator, E2hAccumulator, L2ErrorSeries};
+pub use poincare::{stroboscopic_section, SectionSettings, StroboscopicSection};

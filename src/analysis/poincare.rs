@@ -4,23 +4,13 @@
 //! forcing period, `τ_k = τ_0 + k · 2π/Ω`, exactly (dense output, no
 //! interpolation between samples of a grid), with angles wrapped to (−π, π].
 
+pub use super::angle::wrap_angle;
 use crate::error::{Error, Result};
 use crate::integrate::{make_stepper, sample_at, Solver, StepStats, StepperOptions, Tolerances};
 use crate::system::System;
 use serde::{Deserialize, Serialize};
+#[cfg(test)]
 use std::f64::consts::{PI, TAU};
-
-/// Wrap an angle to (−π, π].
-#[inline]
-pub fn wrap_angle(theta: f64) -> f64 {
-    let w = theta - TAU * ((theta + PI) / TAU).floor();
-    // floor puts +π at −π; the half-open interval is (−π, π].
-    if w <= -PI {
-        w + TAU
-    } else {
-        w
-    }
-}
 
 /// Settings of a stroboscopic section.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -169,15 +159,6 @@ pub fn stroboscopic_section<S: System>(
 mod tests {
     use super::*;
     use crate::models::{Forcing, ReferencePendulum};
-
-    #[test]
-    fn wrap_angle_is_half_open() {
-        assert_eq!(wrap_angle(PI), PI);
-        assert!((wrap_angle(-PI) - PI).abs() < 1e-15);
-        assert!((wrap_angle(3.0 * PI) - PI).abs() < 1e-12);
-        assert!((wrap_angle(0.5 + 20.0 * TAU) - 0.5).abs() < 1e-12);
-        assert!((wrap_angle(-0.5 - 7.0 * TAU) + 0.5).abs() < 1e-12);
-    }
 
     #[test]
     fn section_has_one_point_per_period_at_exact_times() {
