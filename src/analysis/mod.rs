@@ -19,6 +19,9 @@ pub use correlation::{
     ScalingRegion,
 };
 pub use dimension::{lyapunov_dimension, lyapunov_dimension_with_errors, LyapunovDimension};
-pub use lyapunov::{lyapunov_spectrum, LastExponent, LyapunovSettings, LyapunovSpectrum, QrMethod};
+pub use lyapunov::{
+    lyapunov_spectrum, lyapunov_spectrum_with_progress, LastExponent, LyapunovSettings,
+    LyapunovSpectrum, QrMethod,
+};
 pub use norms::{hybrid_l2_error, l2_error, E2Accumulator, E2hAccumulator, L2ErrorSeries};
 pub use poincare::{stroboscopic_section, SectionSettings, StroboscopicSection};

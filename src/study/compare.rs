@@ -1,0 +1,451 @@
+//! The paper's comparison of a reference/hybrid pair (Sections 4.1–4.3):
+//! classification, Lyapunov spectra and dimension, correlation exponents of the
+//! Poincaré sections, L2 errors, relative errors (Eqs. 31–33) and the
+//! three-case verdict.
+
+use crate::analysis::norms::{HybridSamples, ReferenceSamples};
+use crate::analysis::{
+    classify, correlation_exponent, hybrid_l2_error, l2_error, lyapunov_dimension_with_errors,
+    lyapunov_spectrum_with_progress, rotation, stroboscopic_section, Classification,
+    ClassifySettings, CorrelationExponent, CorrelationSettings, LambdaEstimate, LyapunovSettings,
+    LyapunovSpectrum, PeriodicComponent, Regime, Rotation, SectionSettings, StroboscopicSection,
+};
+use crate::error::{Error, Result};
+use crate::integrate::{Solver, Tolerances};
+use crate::models::{InterfaceError, Parameters};
+use crate::study::simulate::{run_system, InitialState};
+use crate::system::System;
+use serde::{Deserialize, Serialize};
+
+/// Settings of a comparison. `Default` follows the paper: τ to 10⁴, Δτ = 1,
+/// L2 errors at τ = 1000, tolerance 1e-7.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CompareSettings {
+    /// Integrator.
+    pub solver: Solver,
+    /// Integrator tolerances.
+    pub tolerances: Tolerances,
+    /// Initial state of both systems.
+    pub initial: InitialState,
+    /// Time discarded before Lyapunov accumulation and section points.
+    pub transient: f64,
+    /// End of the run (paper: τ = 10000); Lyapunov exponents accumulate over
+    /// `t_end − transient`, sections take every forcing period in between.
+    pub t_end: f64,
+    /// Re-orthonormalisation interval Δτ of the discrete QR method.
+    pub renormalisation_interval: f64,
+    /// Blocks for the exponents' standard errors.
+    pub blocks: usize,
+    /// Time at which the L2 errors are reported (paper: τ = 1000).
+    pub l2_time: f64,
+    /// Sampling interval of the L2 quadrature (trapezoid rule).
+    pub l2_dt: f64,
+    /// Period detection and classification.
+    pub classify: ClassifySettings,
+    /// Correlation sums (the angle coordinate is made periodic automatically).
+    pub correlation: CorrelationSettings,
+}
+
+impl Default for CompareSettings {
+    fn default() -> Self {
+        CompareSettings {
+            solver: Solver::Stiff,
+            tolerances: Tolerances::default(),
+            initial: InitialState::default(),
+            transient: 500.0,
+            t_end: 10_000.0,
+            renormalisation_interval: 1.0,
+            blocks: 20,
+            l2_time: 1000.0,
+            l2_dt: 0.01,
+            classify: ClassifySettings::default(),
+            correlation: CorrelationSettings::default(),
+        }
+    }
+}
+
+impl CompareSettings {
+    /// Check ranges.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] naming the setting.
+    pub fn validate(&self) -> Result<()> {
+        self.initial.validate()?;
+        self.lyapunov_settings().validate()?;
+        if !(self.l2_time > 0.0 && self.l2_time <= 1e7) {
+            return Err(Error::invalid(
+                "l2_time",
+                self.l2_time,
+                "a number in (0, 1e7]",
+            ));
+        }
+        if !(self.l2_dt > 0.0 && self.l2_dt <= self.l2_time && self.l2_time / self.l2_dt <= 1e8) {
+            return Err(Error::invalid(
+                "l2_dt",
+                self.l2_dt,
+                format!("a number in [{}, {}]", self.l2_time / 1e8, self.l2_time),
+            ));
+        }
+        Ok(())
+    }
+
+    /// The Lyapunov settings implied.
+    pub fn lyapunov_settings(&self) -> LyapunovSettings {
+        LyapunovSettings {
+            solver: self.solver,
+            tolerances: self.tolerances,
+            transient: self.transient,
+            horizon: self.t_end - self.transient,
+            renormalisation_interval: self.renormalisation_interval,
+            blocks: self.blocks,
+            ..LyapunovSettings::default()
+        }
+    }
+
+    /// The section settings implied.
+    pub fn section_settings(&self) -> SectionSettings {
+        SectionSettings {
+            solver: self.solver,
+            tolerances: self.tolerances,
+            transient: self.transient,
+            t_end: self.t_end,
+        }
+    }
+}
+
+/// Everything measured on one system.
+#[derive(Debug, Clone, Serialize)]
+pub struct SystemReport {
+    /// State-space Lyapunov spectrum, descending.
+    pub exponents: Vec<f64>,
+    /// Standard errors of `exponents` (block averages).
+    pub exponents_stderr: Vec<f64>,
+    /// Extended-phase-space spectrum (with the time direction's 0).
+    pub extended_exponents: Vec<f64>,
+    /// Kaplan–Yorke dimension of the extended spectrum (Eq. 28; paper's `j = 2`).
+    pub lyapunov_dimension: f64,
+    /// Its first-order standard error.
+    pub lyapunov_dimension_stderr: f64,
+    /// Correlation exponent ν of the section's (θ, θ′) projection (Eq. 30), if a scaling region exists.
+    pub correlation_exponent: Option<f64>,
+    /// Its uncertainty (half-width).
+    pub correlation_exponent_uncertainty: Option<f64>,
+    /// ν of the section in the full state space.
+    pub correlation_exponent_full_state: Option<f64>,
+    /// `"periodic"`, `"chaotic"` or `"undetermined"`.
+    pub classification: &'static str,
+    /// Period in forcing periods (`n`) if periodic.
+    pub period: Option<usize>,
+    /// Mean angular velocity `⟨θ′⟩` after the transient (sign = direction).
+    pub rotation: f64,
+    /// Section points used.
+    pub section_points: usize,
+    /// Initial state used.
+    pub initial_state: Vec<f64>,
+    /// Full details: spectrum with history and settings.
+    pub lyapunov: LyapunovSpectrum,
+    /// Full details of the classification.
+    pub classification_detail: Classification,
+    /// Full details of the rotation.
+    pub rotation_detail: Rotation,
+    /// Correlation-exponent details, projection.
+    pub correlation: CorrelationExponent,
+    /// The section's (θ, θ′) projection (θ wrapped).
+    #[serde(skip)]
+    pub section: Vec<(f64, f64)>,
+}
+
+/// The paper's relative errors (Eqs. 31–33) and L2 errors (Eqs. 27, 34).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize)]
+pub struct ComparisonErrors {
+    /// `|λ1 − λ̂1| / λ1` (Eq. 31), state-space top exponents.
+    pub lambda1: f64,
+    /// `|dL − d̂L| / dL` (Eq. 32).
+    pub lyapunov_dimension: f64,
+    /// `|ν − ν̂| / ν` (Eq. 33), `None` if either ν is missing.
+    pub correlation_exponent: Option<f64>,
+    /// `E2(τ = l2_time)`, Eq. 27.
+    pub e2: f64,
+    /// `E2h(τ = l2_time)`, Eq. 34.
+    pub e2h: f64,
+}
+
+/// Result of [`compare`].
+#[derive(Debug, Clone, Serialize)]
+pub struct Comparison {
+    /// Parameters used.
+    pub parameters: Parameters,
+    /// Settings used.
+    pub settings: CompareSettings,
+    /// The reference pendulum.
+    pub reference: SystemReport,
+    /// The hybrid pendulum (θc piece for the projections).
+    pub hybrid: SystemReport,
+    /// Errors between them.
+    pub errors: ComparisonErrors,
+    /// `"periodic-periodic"`, `"chaotic-chaotic"`, `"mixed"` (one of each), or
+    /// `"undetermined"` (a system could not be classified).
+    pub case: &'static str,
+    /// What the paper says is meaningful for this case.
+    pub verdict: &'static str,
+    /// Interface magnitude and phase error at Ω.
+    pub interface_error: InterfaceError,
+}
+
+/// Progress of a comparison: `(stage, fraction of that stage)`.
+pub type CompareProgress<'a> = &'a (dyn Fn(&'static str, f64) + Sync);
+
+fn regime_name(r: Regime) -> (&'static str, Option<usize>) {
+    match r {
+        Regime::Periodic { n } => ("periodic", Some(n)),
+        Regime::Chaotic => ("chaotic", None),
+        Regime::Undetermined => ("undetermined", None),
+    }
+}
+
+/// The paper's three cases (Section 4; Discussion).
+pub fn case_of(reference: &str, hybrid: &str) -> (&'static str, &'static str) {
+    match (reference, hybrid) {
+        ("periodic", "periodic") => (
+            "periodic-periodic",
+            "both periodic: the L2 error E2 is meaningful (Section 4.1)",
+        ),
+        ("chaotic", "chaotic") => (
+            "chaotic-chaotic",
+            "both chaotic: compare λ1, dL and ν; L2 is not meaningful (Section 4.2)",
+        ),
+        ("undetermined", _) | (_, "undetermined") => (
+            "undetermined",
+            "a system could not be classified at this horizon; no comparison is claimed",
+        ),
+        _ => (
+            "mixed",
+            "one periodic, one chaotic: no comparison is meaningful (Section 4.3)",
+        ),
+    }
+}
+
+/// Relative error `|q − q̂| / |q|` (Eqs. 31–33).
+pub fn relative_error(q: f64, q_hat: f64) -> f64 {
+    (q - q_hat).abs() / q.abs()
+}
+
+/// Analyse one system: Lyapunov spectrum, section, ν, classification, rotation.
+///
+/// `angle` and `velocity` index the projection plotted by the paper (θ, θ′) or (θc, θc′).
+///
+/// # Errors
+/// Integration or analysis failures.
+pub fn analyse_system<S: System>(
+    system: &S,
+    y0: &[f64],
+    angle: usize,
+    velocity: usize,
+    settings: &CompareSettings,
+    progress: &mut dyn FnMut(f64),
+) -> Result<SystemReport> {
+    let lyap =
+        lyapunov_spectrum_with_progress(system, 0.0, y0, &settings.lyapunov_settings(), progress)?;
+    let section: StroboscopicSection =
+        stroboscopic_section(system, 0.0, y0, &settings.section_settings())?;
+    let projection = section.projection(angle, velocity);
+    let points_2d: Vec<[f64; 2]> = projection.iter().map(|&(a, b)| [a, b]).collect();
+    let mut corr_settings = settings.correlation.clone();
+    corr_settings.periodic = vec![PeriodicComponent::angle(0)];
+    let correlation = correlation_exponent(&points_2d, &corr_settings)?;
+    let full: Vec<&[f64]> = (0..section.len()).map(|k| section.point(k)).collect();
+    let mut full_settings = settings.correlation.clone();
+    full_settings.periodic = system
+        .angle_indices()
+        .into_iter()
+        .map(PeriodicComponent::angle)
+        .collect();
+    let correlation_full = correlation_exponent(&full, &full_settings)?;
+    let lambda = LambdaEstimate {
+        value: lyap.exponents[0],
+        stderr: lyap.exponents_stderr[0],
+    };
+    let mut classify_settings = settings.classify.clone();
+    classify_settings.angle_components = system.angle_indices();
+    let classification = classify(&full, Some(lambda), &classify_settings)?;
+    let omega = std::f64::consts::TAU / section.period;
+    let theta_unwrapped: Vec<f64> = section
+        .unwrapped
+        .chunks(section.dim)
+        .map(|row| row[angle])
+        .collect();
+    let rotation_detail = rotation(&section.times, &theta_unwrapped, omega)?;
+    let dimension =
+        lyapunov_dimension_with_errors(&lyap.extended_exponents, &extended_stderr(&lyap))?;
+    let (classification_name, period) = regime_name(classification.regime);
+    Ok(SystemReport {
+        exponents: lyap.exponents.clone(),
+        exponents_stderr: lyap.exponents_stderr.clone(),
+        extended_exponents: lyap.extended_exponents.clone(),
+        lyapunov_dimension: dimension.value,
+        lyapunov_dimension_stderr: dimension.stderr.unwrap_or(0.0),
+        correlation_exponent: correlation.value(),
+        correlation_exponent_uncertainty: correlation.fit().map(|f| f.uncertainty),
+        correlation_exponent_full_state: correlation_full.value(),
+        classification: classification_name,
+        period,
+        rotation: rotation_detail.mean_angular_velocity,
+        section_points: section.len(),
+        initial_state: y0.to_vec(),
+        lyapunov: lyap,
+        classification_detail: classification,
+        rotation_detail,
+        correlation,
+        section: projection,
+    })
+}
+
+/// Standard errors aligned with the extended spectrum (the time direction's 0 is exact).
+fn extended_stderr(l: &LyapunovSpectrum) -> Vec<f64> {
+    let mut out = Vec::with_capacity(l.extended_exponents.len());
+    let mut it = l.exponents.iter().zip(&l.exponents_stderr).peekable();
+    let mut zero_used = !l.extended_with_time;
+    for &e in &l.extended_exponents {
+        match it.peek() {
+            Some((&x, &s)) if x == e && (zero_used || e != 0.0 || x != 0.0) => {
+                out.push(s);
+                it.next();
+            }
+            _ if !zero_used && e == 0.0 => {
+                out.push(0.0);
+                zero_used = true;
+            }
+            Some((_, &s)) => {
+                out.push(s);
+                it.next();
+            }
+            None => out.push(0.0),
+        }
+    }
+    out
+}
+
+/// `E2(τ)` and `E2h(τ)` on a uniform grid from 0 to `l2_time` (Eqs. 27, 34).
+///
+/// # Errors
+/// Integration failures.
+pub fn l2_errors(
+    parameters: &Parameters,
+    settings: &CompareSettings,
+) -> Result<(
+    crate::analysis::L2ErrorSeries,
+    crate::analysis::L2ErrorSeries,
+)> {
+    let reference = parameters.reference()?;
+    let hybrid = parameters.hybrid()?;
+    let count = (settings.l2_time / settings.l2_dt).round() as usize;
+    let times: Vec<f64> = (0..=count)
+        .map(|k| settings.l2_time * k as f64 / count as f64)
+        .collect();
+    let (r, h) = rayon::join(
+        || {
+            run_system(
+                &reference,
+                &settings.initial.reference(),
+                &times,
+                settings.solver,
+                settings.tolerances,
+            )
+        },
+        || {
+            run_system(
+                &hybrid,
+                &settings.initial.hybrid(&hybrid)?,
+                &times,
+                settings.solver,
+                settings.tolerances,
+            )
+        },
+    );
+    let (r, h) = (r?, h?);
+    let col = |y: &[f64], dim: usize, c: usize| -> Vec<f64> {
+        y.iter().skip(c).step_by(dim).copied().collect()
+    };
+    let (theta, dtheta) = (col(&r.y, r.dim, 0), col(&r.y, r.dim, 1));
+    let (tc, wc, tp, wp) = (
+        col(&h.y, h.dim, 0),
+        col(&h.y, h.dim, 1),
+        col(&h.y, h.dim, 2),
+        col(&h.y, h.dim, 3),
+    );
+    let hs = HybridSamples {
+        theta_c: &tc,
+        dtheta_c: &wc,
+        theta_p: &tp,
+        dtheta_p: &wp,
+    };
+    let e2 = l2_error(
+        &times,
+        ReferenceSamples {
+            theta: &theta,
+            dtheta: &dtheta,
+        },
+        hs,
+        parameters.l_c,
+    )?;
+    let e2h = hybrid_l2_error(&times, hs)?;
+    Ok((e2, e2h))
+}
+
+/// Compare the reference and hybrid pendulum at `parameters` (convenience call).
+///
+/// # Errors
+/// Invalid parameters or settings, integration or analysis failures.
+pub fn compare(
+    parameters: &Parameters,
+    settings: &CompareSettings,
+    progress: CompareProgress<'_>,
+) -> Result<Comparison> {
+    parameters.validate()?;
+    settings.validate()?;
+    let reference = parameters.reference()?;
+    let hybrid = parameters.hybrid()?;
+    let y_ref = settings.initial.reference();
+    let y_hyb = settings.initial.hybrid(&hybrid)?;
+    let ((r, h), l2) = rayon::join(
+        || {
+            rayon::join(
+                || {
+                    analyse_system(&reference, &y_ref, 0, 1, settings, &mut |f| {
+                        progress("reference", f)
+                    })
+                },
+                || {
+                    analyse_system(&hybrid, &y_hyb, 0, 1, settings, &mut |f| {
+                        progress("hybrid", f)
+                    })
+                },
+            )
+        },
+        || l2_errors(parameters, settings),
+    );
+    let (reference, hybrid) = (r?, h?);
+    let (e2, e2h) = l2?;
+    let errors = ComparisonErrors {
+        lambda1: relative_error(reference.exponents[0], hybrid.exponents[0]),
+        lyapunov_dimension: relative_error(reference.lyapunov_dimension, hybrid.lyapunov_dimension),
+        correlation_exponent: reference
+            .correlation_exponent
+            .zip(hybrid.correlation_exponent)
+            .map(|(a, b)| relative_error(a, b)),
+        e2: e2.last().unwrap_or(f64::NAN),
+        e2h: e2h.last().unwrap_or(f64::NAN),
+    };
+    let (case, verdict) = case_of(reference.classification, hybrid.classification);
+    let interface_error = parameters.interface()?.error_at(parameters.omega);
+    Ok(Comparison {
+        parameters: *parameters,
+        settings: settings.clone(),
+        reference,
+        hybrid,
+        errors,
+        case,
+        verdict,
+        interface_error,
+    })
+}
