@@ -106,6 +106,8 @@ impl PiController {
 ///
 /// `f0 = f(t0, y0)`; `eval(t, y, out)` evaluates the right-hand side once more
 /// (the caller counts it). Returns a positive step (the caller applies the direction).
+// The arguments are the algorithm's inputs as Hairer states them; a struct would only rename them.
+#[allow(clippy::too_many_arguments)]
 pub fn initial_step(
     t0: f64,
     y0: &[f64],

@@ -1,29 +1,255 @@
-//! Drivers over a [`Stepper`](super::Stepper): integrate to a time, sample at given times (stub).
+//! Drivers over a [`Stepper`]: integrate to a time, sample at given times.
+//!
+//! The driver owns the loop and the step budget; the stepper only knows how
+//! to take one step and interpolate within it. Samples come from the
+//! stepper's dense output, so requested times never constrain the step size
+//! (SciPy's `solve_ivp(t_eval=…)` works the same way).
+
 use super::{StepStats, Stepper};
 use crate::error::IntegrationError;
 
-/// Samples of a trajectory (stub).
-#[derive(Debug, Clone, Default)]
+/// Samples of a trajectory at requested times.
+#[derive(Debug, Clone, Default, PartialEq)]
 pub struct Trajectory {
     /// Sample times.
     pub t: Vec<f64>,
-    /// States, row per sample, flattened (`n` values each).
+    /// States, row per sample, flattened (`dim` values each).
     pub y: Vec<f64>,
     /// State dimension.
     pub dim: usize,
-    /// Work counters.
+    /// Work done by the call that produced the samples.
     pub stats: StepStats,
 }
 
-/// Advance `stepper` to exactly `t_end` (stub).
-pub fn integrate_to(_stepper: &mut dyn Stepper, _t_end: f64) -> Result<(), IntegrationError> {
+impl Trajectory {
+    /// Number of samples.
+    pub fn len(&self) -> usize {
+        self.t.len()
+    }
+
+    /// Whether there are no samples.
+    pub fn is_empty(&self) -> bool {
+        self.t.is_empty()
+    }
+
+    /// State of sample `i` (`dim` values).
+    ///
+    /// # Panics
+    /// If `i >= len()`.
+    pub fn sample(&self, i: usize) -> &[f64] {
+        &self.y[i * self.dim..(i + 1) * self.dim]
+    }
+
+    /// Component `j` of every sample, in time order.
+    pub fn component(&self, j: usize) -> impl Iterator<Item = f64> + '_ {
+        self.y.iter().skip(j).step_by(self.dim.max(1)).copied()
+    }
+
+    /// `(t_i, y_i)` pairs in time order.
+    pub fn iter(&self) -> impl Iterator<Item = (f64, &[f64])> + '_ {
+        self.t
+            .iter()
+            .copied()
+            .zip(self.y.chunks_exact(self.dim.max(1)))
+    }
+}
+
+/// Steps (accepted + rejected) recorded in `s`.
+fn steps(s: &StepStats) -> u64 {
+    s.accepted + s.rejected
+}
+
+/// Work done between two snapshots of a stepper's counters.
+pub(crate) fn stats_since(now: StepStats, start: StepStats) -> StepStats {
+    StepStats {
+        accepted: now.accepted - start.accepted,
+        rejected: now.rejected - start.rejected,
+        rhs_evals: now.rhs_evals - start.rhs_evals,
+        jacobian_evals: now.jacobian_evals - start.jacobian_evals,
+        factorizations: now.factorizations - start.factorizations,
+        linear_solves: now.linear_solves - start.linear_solves,
+    }
+}
+
+/// Step budget of one driver call, counted from the stepper's state at the start.
+pub(crate) struct Budget {
+    start: u64,
+    max_steps: u64,
+}
+
+impl Budget {
+    pub(crate) fn new(stepper: &dyn Stepper) -> Self {
+        Budget {
+            start: steps(&stepper.stats()),
+            max_steps: stepper.max_steps(),
+        }
+    }
+
+    /// # Errors
+    /// [`IntegrationError::TooManySteps`] once the budget is spent.
+    pub(crate) fn check(&self, stepper: &dyn Stepper, target: f64) -> Result<(), IntegrationError> {
+        if steps(&stepper.stats()) - self.start >= self.max_steps {
+            return Err(IntegrationError::TooManySteps {
+                tau: stepper.t(),
+                target,
+                max_steps: self.max_steps,
+                state: stepper.state().to_vec(),
+            });
+        }
+        Ok(())
+    }
+}
+
+fn check_finite(name: &'static str, v: f64) -> Result<(), IntegrationError> {
+    if v.is_finite() {
+        Ok(())
+    } else {
+        Err(IntegrationError::InvalidSetting {
+            name,
+            value: v.to_string(),
+            expected: "a finite number",
+        })
+    }
+}
+
+/// Advance `stepper` to exactly `t_end` (forward or backward).
+///
+/// # Errors
+/// [`IntegrationError::TooManySteps`] if more than `stepper.max_steps()` steps
+/// (accepted + rejected) are needed; any error of [`Stepper::step`];
+/// [`IntegrationError::InvalidSetting`] for a non-finite `t_end`.
+pub fn integrate_to(stepper: &mut dyn Stepper, t_end: f64) -> Result<(), IntegrationError> {
+    check_finite("t_end", t_end)?;
+    let budget = Budget::new(stepper);
+    while stepper.t() != t_end {
+        budget.check(stepper, t_end)?;
+        stepper.step(t_end)?;
+    }
     Ok(())
 }
 
-/// Sample the state at the (monotone) `times` (stub).
-pub fn sample_at(
-    _stepper: &mut dyn Stepper,
-    _times: &[f64],
-) -> Result<Trajectory, IntegrationError> {
-    Ok(Trajectory::default())
+/// Sample the state at the monotone `times` (all on the same side of
+/// `stepper.t()`, in the direction of integration), by dense output.
+///
+/// The stepper steps freely towards the last time, which it reaches exactly.
+/// A requested time equal to a step endpoint returns the endpoint state
+/// itself, not the interpolant. Equal consecutive times are allowed.
+///
+/// # Errors
+/// [`IntegrationError::InvalidSetting`] if `times` are not finite, not
+/// monotone, or start behind `stepper.t()`; [`IntegrationError::TooManySteps`]
+/// and any error of [`Stepper::step`].
+pub fn sample_at(stepper: &mut dyn Stepper, times: &[f64]) -> Result<Trajectory, IntegrationError> {
+    let n = stepper.dim();
+    let start_stats = stepper.stats();
+    let t0 = stepper.t();
+    let mut out = Trajectory {
+        t: Vec::with_capacity(times.len()),
+        y: Vec::with_capacity(times.len() * n),
+        dim: n,
+        stats: StepStats::default(),
+    };
+    let Some(&t_last) = times.last() else {
+        return Ok(out);
+    };
+    let direction = (t_last - t0).signum();
+    let mut previous = t0;
+    for &tr in times {
+        check_finite("times", tr)?;
+        let behind = if t_last == t0 {
+            tr != t0
+        } else {
+            (tr - previous) * direction < 0.0
+        };
+        if behind {
+            return Err(IntegrationError::InvalidSetting {
+                name: "times",
+                value: format!("{tr} after {previous} (integration from {t0} to {t_last})"),
+                expected: "times monotone in the direction of integration, starting at or after the current time",
+            });
+        }
+        previous = tr;
+    }
+    let budget = Budget::new(stepper);
+    let mut y = vec![0.0; n];
+    for &tr in times {
+        while (tr - stepper.t()) * direction > 0.0 {
+            budget.check(stepper, t_last)?;
+            stepper.step(t_last)?;
+        }
+        out.t.push(tr);
+        if tr == stepper.t() {
+            out.y.extend_from_slice(stepper.state());
+        } else {
+            stepper.interpolate(tr, &mut y);
+            out.y.extend_from_slice(&y);
+        }
+    }
+    out.stats = stats_since(stepper.stats(), start_stats);
+    Ok(out)
+}
+
+/// Uniform grid `t0 + i·dt` (towards `t_end`, forward or backward) for
+/// `i = 0, 1, …` while not past `t_end`.
+///
+/// Each time is computed as `t0 ± i·dt`, not accumulated. When `t_end − t0`
+/// is a whole number of steps (to `1e-9·dt`), the last time is `t_end` exactly.
+///
+/// # Errors
+/// [`IntegrationError::InvalidSetting`] if `dt` is not positive and finite, the
+/// ends are not finite, or the grid would exceed 10⁹ points.
+pub fn uniform_times(t0: f64, t_end: f64, dt: f64) -> Result<Vec<f64>, IntegrationError> {
+    check_finite("t0", t0)?;
+    check_finite("t_end", t_end)?;
+    if !(dt > 0.0 && dt.is_finite()) {
+        return Err(IntegrationError::InvalidSetting {
+            name: "dt",
+            value: dt.to_string(),
+            expected: "a positive finite number",
+        });
+    }
+    let span = t_end - t0;
+    let intervals = span.abs() / dt;
+    if intervals > 1e9 {
+        return Err(IntegrationError::InvalidSetting {
+            name: "dt",
+            value: dt.to_string(),
+            expected: "at most 1e9 grid points",
+        });
+    }
+    let count = (intervals + 1e-9).floor() as usize;
+    let direction = span.signum();
+    let mut times: Vec<f64> = (0..=count)
+        .map(|i| t0 + direction * (i as f64 * dt))
+        .collect();
+    if let Some(last) = times.last_mut() {
+        if (*last - t_end).abs() <= 1e-9 * dt {
+            *last = t_end;
+        }
+    }
+    Ok(times)
+}
+
+/// Stroboscopic times `τ_k = t0 + 2πk/Ω`, `k = 0, …, periods` (the paper's
+/// Poincaré section, SPEC §4).
+///
+/// # Errors
+/// [`IntegrationError::InvalidSetting`] if `omega` is not positive and finite
+/// or `t0` is not finite.
+pub fn stroboscopic_times(
+    t0: f64,
+    omega: f64,
+    periods: usize,
+) -> Result<Vec<f64>, IntegrationError> {
+    check_finite("t0", t0)?;
+    if !(omega > 0.0 && omega.is_finite()) {
+        return Err(IntegrationError::InvalidSetting {
+            name: "omega",
+            value: omega.to_string(),
+            expected: "a positive finite number",
+        });
+    }
+    Ok((0..=periods)
+        .map(|k| t0 + std::f64::consts::TAU * k as f64 / omega)
+        .collect())
 }

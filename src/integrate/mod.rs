@@ -13,6 +13,7 @@
 
 pub mod control;
 pub mod driver;
+pub mod events;
 pub mod explicit_rk;
 pub mod rosenbrock;
 pub mod tableau;
