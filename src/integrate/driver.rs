@@ -253,3 +253,135 @@ pub fn stroboscopic_times(
         .map(|k| t0 + std::f64::consts::TAU * k as f64 / omega)
         .collect())
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::integrate::explicit_rk::test_problems::{Cosine, Oscillator};
+    use crate::integrate::explicit_rk::Dopri5;
+    use crate::integrate::{StepperOptions, Tolerances};
+
+    fn options(tol: f64) -> StepperOptions {
+        StepperOptions {
+            tolerances: Tolerances {
+                rtol: tol,
+                atol: tol,
+            },
+            ..StepperOptions::default()
+        }
+    }
+
+    #[test]
+    fn integrate_to_lands_exactly_forward_and_backward() {
+        let mut s = Dopri5::new(Oscillator, 0.0, &[0.0, 1.0], &[], options(1e-9)).unwrap();
+        integrate_to(&mut s, 10.0).unwrap();
+        assert_eq!(s.t(), 10.0);
+        assert!((s.state()[0] - 10f64.sin()).abs() < 1e-8);
+        integrate_to(&mut s, -3.0).unwrap();
+        assert_eq!(s.t(), -3.0);
+        assert!((s.state()[0] - (-3f64).sin()).abs() < 1e-8);
+        // Already there: nothing to do.
+        let before = s.stats();
+        integrate_to(&mut s, -3.0).unwrap();
+        assert_eq!(before, s.stats());
+    }
+
+    #[test]
+    fn integrate_to_enforces_the_step_budget() {
+        let opts = StepperOptions {
+            max_steps: 10,
+            ..options(1e-9)
+        };
+        let mut s = Dopri5::new(Oscillator, 0.0, &[0.0, 1.0], &[], opts).unwrap();
+        match integrate_to(&mut s, 100.0) {
+            Err(IntegrationError::TooManySteps {
+                max_steps, target, ..
+            }) => {
+                assert_eq!((max_steps, target), (10, 100.0));
+                assert_eq!(s.stats().accepted + s.stats().rejected, 10);
+            }
+            other => panic!("expected TooManySteps, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn sample_at_hits_requested_times_exactly() {
+        let times = uniform_times(0.0, 10.0, 0.1).unwrap();
+        assert_eq!(times.len(), 101);
+        assert_eq!(*times.last().unwrap(), 10.0);
+        let mut s = Dopri5::new(Oscillator, 0.0, &[0.0, 1.0], &[], options(1e-10)).unwrap();
+        let traj = sample_at(&mut s, &times).unwrap();
+        assert_eq!(traj.t, times);
+        assert_eq!(traj.len(), 101);
+        assert_eq!(traj.dim, 2);
+        assert_eq!(s.t(), 10.0);
+        assert_eq!(traj.sample(100), s.state());
+        assert_eq!(traj.sample(0), &[0.0, 1.0]);
+        for (t, y) in traj.iter() {
+            assert!((y[0] - t.sin()).abs() < 1e-9 && (y[1] - t.cos()).abs() < 1e-9);
+        }
+        assert_eq!(traj.component(1).count(), 101);
+        assert_eq!(traj.stats, s.stats());
+    }
+
+    #[test]
+    fn sample_at_a_step_endpoint_returns_the_endpoint_value() {
+        // Record the step endpoints of one run, then sample a twin run exactly there.
+        let mut a = Dopri5::new(Oscillator, 0.0, &[0.0, 1.0], &[], options(1e-7)).unwrap();
+        let mut ends = Vec::new();
+        let mut states = Vec::new();
+        while a.t() < 5.0 {
+            a.step(5.0).unwrap();
+            ends.push(a.t());
+            states.extend_from_slice(a.state());
+        }
+        let mut b = Dopri5::new(Oscillator, 0.0, &[0.0, 1.0], &[], options(1e-7)).unwrap();
+        let traj = sample_at(&mut b, &ends).unwrap();
+        assert_eq!(
+            traj.y, states,
+            "endpoint samples must be bit-identical to the steps"
+        );
+    }
+
+    #[test]
+    fn sample_at_backward_and_with_repeated_times() {
+        let times = [0.0, -0.5, -0.5, -2.0, -7.25];
+        let mut s = Dopri5::new(Cosine, 0.0, &[0.0], &[], options(1e-10)).unwrap();
+        let traj = sample_at(&mut s, &times).unwrap();
+        assert_eq!(s.t(), -7.25);
+        for (t, y) in traj.iter() {
+            assert!(
+                (y[0] - t.sin()).abs() < 1e-9,
+                "t {t}: {} vs {}",
+                y[0],
+                t.sin()
+            );
+        }
+    }
+
+    #[test]
+    fn sample_at_rejects_non_monotone_times() {
+        let mut s = Dopri5::new(Cosine, 0.0, &[0.0], &[], options(1e-8)).unwrap();
+        assert!(matches!(
+            sample_at(&mut s, &[0.0, 2.0, 1.0, 3.0]),
+            Err(IntegrationError::InvalidSetting { name: "times", .. })
+        ));
+        assert!(sample_at(&mut s, &[-1.0, 1.0]).is_err());
+        assert!(sample_at(&mut s, &[]).unwrap().is_empty());
+    }
+
+    #[test]
+    fn grids() {
+        let g = uniform_times(1.0, 0.0, 0.25).unwrap();
+        assert_eq!(g, vec![1.0, 0.75, 0.5, 0.25, 0.0]);
+        let g = uniform_times(0.0, 1.0, 0.3).unwrap();
+        assert_eq!(g.len(), 4);
+        assert!((g[3] - 0.9).abs() < 1e-15);
+        assert!(uniform_times(0.0, 1.0, 0.0).is_err());
+        let s = stroboscopic_times(0.0, 1.0, 1591).unwrap();
+        assert_eq!(s.len(), 1592);
+        assert_eq!(s[1], std::f64::consts::TAU);
+        assert!((s[1591] - 1591.0 * std::f64::consts::TAU).abs() < 1e-12);
+        assert!(stroboscopic_times(0.0, -1.0, 3).is_err());
+    }
+}

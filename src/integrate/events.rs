@@ -203,3 +203,90 @@ mod tests {
         assert!((r - std::f64::consts::FRAC_PI_2).abs() < 1e-15);
     }
 }
+
+#[cfg(test)]
+mod stepper_tests {
+    use super::*;
+    use crate::integrate::explicit_rk::test_problems::Oscillator;
+    use crate::integrate::explicit_rk::Dopri5;
+    use crate::integrate::{StepperOptions, Tolerances};
+    use std::f64::consts::PI;
+
+    fn oscillator(tol: f64) -> Dopri5<Oscillator> {
+        let opts = StepperOptions {
+            tolerances: Tolerances {
+                rtol: tol,
+                atol: tol,
+            },
+            ..StepperOptions::default()
+        };
+        Dopri5::new(Oscillator, 0.0, &[0.0, 1.0], &[], opts).unwrap()
+    }
+
+    #[test]
+    fn oscillator_zero_crossings_are_multiples_of_pi() {
+        let mut s = oscillator(1e-12);
+        let events = find_events(&mut s, 10.0 * PI + 0.5, |_, y| y[0], Crossing::Both).unwrap();
+        assert_eq!(events.len(), 10);
+        let mut worst: f64 = 0.0;
+        for (k, e) in events.iter().enumerate() {
+            let exact = (k + 1) as f64 * PI;
+            worst = worst.max((e.t - exact).abs());
+            // sin t rises through 0 at even multiples of π.
+            assert_eq!(e.rising, (k + 1) % 2 == 0);
+            assert!(e.y[0].abs() < 1e-9);
+        }
+        eprintln!("worst event-time error {worst:e}");
+        assert!(worst < 1e-9, "worst event-time error {worst:e}");
+    }
+
+    #[test]
+    fn direction_filter_and_backward_integration() {
+        let mut s = oscillator(1e-12);
+        let rising = find_events(&mut s, 10.0 * PI + 0.5, |_, y| y[0], Crossing::Rising).unwrap();
+        assert_eq!(rising.len(), 5);
+        assert!(rising.iter().all(|e| e.rising));
+        assert!((rising[0].t - 2.0 * PI).abs() < 1e-9);
+        // Backward from 10π + 0.5 to 0.1: cos t crosses zero at (k + ½)π.
+        let falling = find_events(&mut s, 0.1, |_, y| y[1], Crossing::Falling).unwrap();
+        assert_eq!(falling.len(), 5);
+        for e in &falling {
+            let k = (e.t / PI - 0.5).round();
+            assert!((e.t - (k + 0.5) * PI).abs() < 1e-9, "{}", e.t);
+        }
+        assert_eq!(s.t(), 0.1);
+    }
+
+    #[test]
+    fn stop_leaves_the_stepper_after_the_event() {
+        let mut s = oscillator(1e-9);
+        let mut seen = Vec::new();
+        let count = locate_events(
+            &mut s,
+            100.0,
+            |_, y| y[0],
+            Crossing::Both,
+            |t, _, _| {
+                seen.push(t);
+                if seen.len() == 3 {
+                    EventAction::Stop
+                } else {
+                    EventAction::Continue
+                }
+            },
+        )
+        .unwrap();
+        assert_eq!(count, 3);
+        assert!(s.t() >= seen[2] && s.t_prev() <= seen[2]);
+        assert!((seen[2] - 3.0 * PI).abs() < 1e-7);
+    }
+
+    #[test]
+    fn time_events_are_exact() {
+        // g = τ − 2 is linear in τ, so the root is found to the last ulps.
+        let mut s = oscillator(1e-6);
+        let ev = find_events(&mut s, 5.0, |t, _| t - 2.0, Crossing::Rising).unwrap();
+        assert_eq!(ev.len(), 1);
+        assert!((ev[0].t - 2.0).abs() <= 4.0 * f64::EPSILON * 2.0);
+    }
+}

@@ -286,7 +286,8 @@ mod tests {
 
     #[test]
     fn fsal_last_row_equals_b() {
-        assert!(T.fsal);
+        let fsal = T.fsal;
+        assert!(fsal);
         assert_eq!(T.c[T.stages() - 1], 1.0);
         let last = T.a[T.stages() - 1];
         for (j, &aj) in last.iter().enumerate() {
@@ -299,13 +300,8 @@ mod tests {
     fn dense_output_at_theta_one_reproduces_b() {
         let mut w = [0.0; MAX_STAGES];
         T.dense_weights(1.0, &mut w);
-        for i in 0..T.stages() {
-            assert!(
-                (w[i] - T.b[i]).abs() <= 1e-15,
-                "stage {i}: {} vs {}",
-                w[i],
-                T.b[i]
-            );
+        for (i, (wi, bi)) in w.iter().zip(T.b).enumerate() {
+            assert!((wi - bi).abs() <= 1e-15, "stage {i}: {wi} vs {bi}");
         }
         T.dense_weights(0.0, &mut w);
         assert!(w[..T.stages()].iter().all(|&x| x == 0.0));
