@@ -686,6 +686,24 @@ pub(crate) mod test_problems {
         }
     );
 
+    /// Prothero–Robinson `y' = λ (y − cos t) − sin t`, solution `cos t` from
+    /// `y(0) = 1`; with λ = −2365 it is as stiff as the paper's hybrid pendulum.
+    pub struct ProtheroRobinson(pub f64);
+    impl System for ProtheroRobinson {
+        fn dim(&self) -> usize {
+            1
+        }
+        fn rhs(&self, t: f64, y: &[f64], f: &mut [f64]) {
+            f[0] = self.0 * (y[0] - t.cos()) - t.sin();
+        }
+        fn jacobian(&self, _t: f64, _y: &[f64], j: &mut [f64]) {
+            j[0] = self.0;
+        }
+        fn state_names(&self) -> Vec<String> {
+            vec!["y".into()]
+        }
+    }
+
     /// Pendulum `θ'' = −sin θ` (nonlinear, for tangent checks).
     pub struct Pendulum;
     problem!(
@@ -840,6 +858,27 @@ mod tests {
         );
         // 6 new stages per step (FSAL) + the first stage + the initial-step probe.
         assert_eq!(st.rhs_evals, 6 * st.accepted + 2);
+    }
+
+    /// The paper's regime: DP5 on a problem with eigenvalue −2365 takes
+    /// stability-limited steps (|hλ| near DP5's real stability bound ≈ 3.3),
+    /// never aborts, and stays accurate. Frozen as a snapshot.
+    #[test]
+    fn stiff_problem_takes_stability_limited_steps() {
+        let lambda = -2365.0;
+        let mut s = Dopri5::new(ProtheroRobinson(lambda), 0.0, &[1.0], &[], options(1e-7)).unwrap();
+        let t_end = std::f64::consts::TAU;
+        let traj = sample_at(&mut s, &grid(0.0, t_end, 100)).unwrap();
+        let worst = traj
+            .iter()
+            .map(|(t, y)| (y[0] - t.cos()).abs() / (1e-7 * (1.0 + t.cos().abs())))
+            .fold(0.0, f64::max);
+        let st = s.stats();
+        let mean_h_lambda = t_end / st.accepted as f64 * lambda.abs();
+        eprintln!("stiff snapshot {st:?}, mean |hλ| = {mean_h_lambda:.3}, error {worst:.3} tol");
+        assert!(worst < 8.0);
+        assert!(mean_h_lambda > 2.0 && mean_h_lambda < 3.4);
+        assert_eq!((st.accepted, st.rejected, st.rhs_evals), (5187, 2, 31136));
     }
 
     #[test]
