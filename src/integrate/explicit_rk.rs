@@ -407,7 +407,7 @@ impl<S: System> Stepper for ExplicitRk<S> {
     /// - [`IntegrationError::NonFiniteState`]: `f(t, y)` is not finite, or the
     ///   step shrank below the floor while trials kept producing non-finite values;
     /// - [`IntegrationError::StepSizeTooSmall`]: the step fell below
-    ///   `h_min = 16 ε |t|` ([`H_MIN_ULPS`]);
+    ///   `h_min = max(16 ε |t|, f64::MIN_POSITIVE)` ([`H_MIN_ULPS`]);
     /// - [`IntegrationError::InvalidSetting`]: `t_limit` is NaN.
     fn step(&mut self, t_limit: f64) -> Result<(), IntegrationError> {
         if t_limit.is_nan() {
@@ -435,7 +435,8 @@ impl<S: System> Stepper for ExplicitRk<S> {
         let mut last_trial_non_finite = false;
         loop {
             h_abs = h_abs.min(self.options.h_max);
-            let h_min = H_MIN_ULPS * f64::EPSILON * self.t.abs();
+            // Floored at the smallest normal number so that a step always advances t.
+            let h_min = (H_MIN_ULPS * f64::EPSILON * self.t.abs()).max(f64::MIN_POSITIVE);
             let lands = STRETCH * h_abs >= remaining.abs();
             if h_abs < h_min && !lands {
                 return Err(if last_trial_non_finite {
@@ -673,18 +674,22 @@ pub(crate) mod test_problems {
         }
     );
 
-    /// `y' = 1` up to `t = 0.5`, NaN after (a model that fails).
-    pub struct NanAfterHalf;
-    problem!(
-        NanAfterHalf,
-        1,
-        |t, _y, f| {
-            f[0] = if t > 0.5 { f64::NAN } else { 1.0 };
-        },
-        |_t, _y, j| {
+    /// `y' = 1` up to `t = t_bad`, NaN after (a model that fails).
+    pub struct NanAfter(pub f64);
+    impl System for NanAfter {
+        fn dim(&self) -> usize {
+            1
+        }
+        fn rhs(&self, t: f64, _y: &[f64], f: &mut [f64]) {
+            f[0] = if t > self.0 { f64::NAN } else { 1.0 };
+        }
+        fn jacobian(&self, _t: f64, _y: &[f64], j: &mut [f64]) {
             j[0] = 0.0;
         }
-    );
+        fn state_names(&self) -> Vec<String> {
+            vec!["y".into()]
+        }
+    }
 
     /// Prothero–Robinson `y' = λ (y − cos t) − sin t`, solution `cos t` from
     /// `y(0) = 1`; with λ = −2365 it is as stiff as the paper's hybrid pendulum.
@@ -1004,7 +1009,7 @@ mod tests {
 
     #[test]
     fn nan_from_the_model_gives_non_finite_state() {
-        let mut s = Dopri5::new(NanAfterHalf, 0.0, &[0.0], &[], options(1e-8)).unwrap();
+        let mut s = Dopri5::new(NanAfter(0.5), 0.0, &[0.0], &[], options(1e-8)).unwrap();
         match integrate_to(&mut s, 1.0) {
             Err(IntegrationError::NonFiniteState { tau, state }) => {
                 assert!((tau - 0.5).abs() < 1e-9, "tau {tau}");
@@ -1012,6 +1017,13 @@ mod tests {
             }
             other => panic!("expected NonFiniteState, got {other:?}"),
         }
+        // Failing right at t = 0, where 16 ε |t| = 0: the floor still ends the retries.
+        let mut s = Dopri5::new(NanAfter(0.0), 0.0, &[0.0], &[], options(1e-8)).unwrap();
+        assert!(matches!(
+            integrate_to(&mut s, 1.0),
+            Err(IntegrationError::NonFiniteState { tau, .. }) if tau == 0.0
+        ));
+        assert!(s.stats().rejected < 500);
     }
 
     #[test]
