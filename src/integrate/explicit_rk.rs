@@ -396,7 +396,7 @@ impl<S: System> Stepper for ExplicitRk<S> {
     }
 
     /// One accepted adaptive step towards `t_limit` (landing on it exactly
-    /// when within [`STRETCH`] steps of it). Does nothing if `t_limit == t`.
+    /// when within 1.01 steps of it). Does nothing if `t_limit == t`.
     ///
     /// Rejected trials (error norm > 1, or non-finite stages) shrink the step
     /// and retry. The next step size comes from the PI controller; after a
