@@ -22,7 +22,8 @@ use crate::error::IntegrationError;
 use crate::system::System;
 use serde::{Deserialize, Serialize};
 
-pub use driver::{integrate_to, sample_at, Trajectory};
+pub use driver::{integrate_to, sample_at, stroboscopic_times, uniform_times, Trajectory};
+pub use events::{find_events, locate_events, Crossing, Event, EventAction};
 
 /// Error tolerances: a component is accepted when
 /// `|err_i| ≤ atol + rtol · max(|y_i|, |y_new,i|)` in the RMS norm (Hairer, Nørsett & Wanner I, §II.4).
