@@ -15,6 +15,7 @@ pub mod control;
 pub mod driver;
 pub mod explicit_rk;
 pub mod rosenbrock;
+pub mod rosenbrock_tableau;
 pub mod tableau;
 
 use crate::error::IntegrationError;
