@@ -1,59 +1,1177 @@
-//! Rosenbrock engine (stub).
+//! Linearly implicit Rosenbrock (ROW) engine, used with the Rodas5P tableau.
+//!
+//! One step of size `h` from `(τ0, y0)` with `W = I/(hγ) − J(τ0, y0)` solves,
+//! for `i = 1..s`,
+//!
+//! ```text
+//! W u_i = f(τ0 + c_i h, y0 + Σ_{j<i} a_ij u_j) + Σ_{j<i} (C_ij/h) u_j + h d_i ∂f/∂τ(τ0, y0)
+//! y1 = y0 + Σ b_i u_i,     err = Σ e_i u_i
+//! ```
+//!
+//! (Hairer & Wanner, *Solving ODEs II*, §IV.7, transformed formulation; the
+//! coefficients are data, see [`rosenbrock_tableau`](super::rosenbrock_tableau)).
+//! The Jacobian enters the method itself, so unlike a Newton-based implicit
+//! method it must be the exact Jacobian for the order to hold.
+//!
+//! # Tangent columns
+//! The variational equations `Y' = J(τ, y) Y` are integrated by applying the
+//! *same* Rosenbrock method to the augmented system `z = (y, Y)`,
+//! `f_aug = (f, J Y)`, whose Jacobian is block lower triangular,
+//!
+//! ```text
+//! J_aug = [ J  0     ]      D v = (Σ_k ∂J/∂y_k v_k) Y   (System::jacobian_directional)
+//!         [ D  I ⊗ J ]      ∂f_aug/∂τ = (f_τ, J_τ Y)    (System::jacobian_time_derivative)
+//! ```
+//!
+//! so `W_aug u = r` is solved by block forward substitution with the one `n × n`
+//! LU of `W`: `W u^y = r^y`, then `W u^{Y_c} = r^{Y_c} + D_c u^y` for each column.
+//! The tangent is thus exactly the derivative of the discrete flow map `y0 ↦ y1`
+//! (the Rosenbrock step is differentiated exactly, not approximated), at the
+//! cost per step of one LU of size `n` and `s (1 + k)` triangular solves.
+
+use super::control::{self, PiController, MIN_FACTOR, PI_BETA};
+use super::rosenbrock_tableau::{RosenbrockTableau, RODAS5P};
 use super::{StepStats, Stepper, StepperOptions};
 use crate::error::IntegrationError;
+use crate::linalg::{mat_vec, Lu};
 use crate::system::System;
 
-/// Rodas5P (stub).
+/// Smallest step allowed, relative to `|τ|` (a few ulps of the time variable:
+/// below that `τ + h == τ` and the integration cannot progress).
+const H_MIN_RELATIVE: f64 = 16.0 * f64::EPSILON;
+
+/// Rodas5P: L-stable, stiffly accurate Rosenbrock method of order 5(4) with
+/// order-4 dense output, optionally carrying `k` tangent columns.
+///
+/// Step sizes are set by accuracy, not stability: on the paper's hybrid
+/// pendulum (eigenvalue ≈ −2365 of the interface mode) the step is governed by
+/// the slow pendulum dynamics, where Dormand–Prince is capped at `|hλ| ≲ 3.3`.
+///
+/// Per attempted step: one Jacobian at the step start (reused when the step is
+/// rejected), one LU of `I/(hγ) − J`, 7 new right-hand sides (8 on the first
+/// attempt of a step), `8 (1 + k)` triangular solves; with `k > 0` also the
+/// Jacobian at each stage point (for `J(τ_i, y_i) Y_i`) and one
+/// [`System::jacobian_directional`] per stage.
+///
+/// Reference: Hairer & Wanner, *Solving ODEs II*, §IV.7; G. Steinebach,
+/// BIT 63, 27 (2023) (the Rodas5P coefficients).
 pub struct Rodas5P<S: System> {
-    _system: S,
+    system: S,
+    tableau: &'static RosenbrockTableau,
+    options: StepperOptions,
+    /// State dimension.
+    n: usize,
+    /// Tangent columns.
+    k: usize,
+    t: f64,
+    t_prev: f64,
+    /// Augmented state `(y, Y)`, length `n (1 + k)`; `Y` column-major.
+    z: Vec<f64>,
+    /// State at `t_prev` (dense output).
+    y_prev: Vec<f64>,
+    /// Dense-output vectors `K_1, K_2, K_3` of the last step (`3 n`).
+    dense: Vec<f64>,
+    /// Whether `f0, jac0, dfdt0, djdt0` belong to the current `(t, y)`.
+    start_valid: bool,
+    f0: Vec<f64>,
+    jac0: Vec<f64>,
+    dfdt0: Vec<f64>,
+    djdt0: Vec<f64>,
+    work: Workspace,
+    /// Magnitude of the next step to try (0 until chosen).
+    h_abs: f64,
+    /// Direction the current `h_abs` was chosen for (+1 or −1).
+    direction: f64,
+    controller: PiController,
+    stats: StepStats,
+}
+
+/// Buffers of one step attempt, allocated once.
+struct Workspace {
+    w: Vec<f64>,
+    lu: Lu,
+    scratch: Vec<f64>,
+    /// Stage increments, `stages × n(1+k)`.
+    u: Vec<f64>,
+    /// Stage argument `z0 + Σ a_ij u_j`.
+    z_stage: Vec<f64>,
+    f_stage: Vec<f64>,
+    jac_stage: Vec<f64>,
+    /// `D` for the current stage plus `h d_i J_τ` (both act on `Y0`).
+    dj: Vec<f64>,
+    rhs: Vec<f64>,
+    z_new: Vec<f64>,
+    err: Vec<f64>,
 }
 
 impl<S: System> Rodas5P<S> {
-    /// Stub constructor.
+    /// Stepper for `system` at `(t0, y0)` with tangent columns `tangent0`
+    /// (`n × k` column-major, empty for none).
+    ///
+    /// # Errors
+    /// [`IntegrationError::InvalidSetting`] for invalid tolerances, step
+    /// settings or mismatched lengths (see [`super::validate`]).
     pub fn new(
         system: S,
-        _t0: f64,
+        t0: f64,
         y0: &[f64],
         tangent0: &[f64],
         options: StepperOptions,
     ) -> Result<Self, IntegrationError> {
-        super::validate(system.dim(), y0, tangent0, &options)?;
-        Err(IntegrationError::InvalidSetting {
-            name: "solver",
-            value: "stiff".into(),
-            expected: "not implemented yet",
+        let n = system.dim();
+        super::validate(n, y0, tangent0, &options)?;
+        if !t0.is_finite() {
+            return Err(IntegrationError::InvalidSetting {
+                name: "t0",
+                value: t0.to_string(),
+                expected: "a finite number",
+            });
+        }
+        let tableau = &RODAS5P;
+        let k = tangent0.len().checked_div(n).unwrap_or(0);
+        let m = n * (1 + k);
+        let mut z = Vec::with_capacity(m);
+        z.extend_from_slice(y0);
+        z.extend_from_slice(tangent0);
+        Ok(Rodas5P {
+            system,
+            tableau,
+            options,
+            n,
+            k,
+            t: t0,
+            t_prev: t0,
+            y_prev: y0.to_vec(),
+            z,
+            dense: vec![0.0; 3 * n],
+            start_valid: false,
+            f0: vec![0.0; n],
+            jac0: vec![0.0; n * n],
+            dfdt0: vec![0.0; n],
+            djdt0: vec![0.0; if k > 0 { n * n } else { 0 }],
+            work: Workspace {
+                w: vec![0.0; n * n],
+                lu: Lu::new(n),
+                scratch: vec![0.0; n],
+                u: vec![0.0; tableau.stages * m],
+                z_stage: vec![0.0; m],
+                f_stage: vec![0.0; n],
+                jac_stage: vec![0.0; n * n],
+                dj: vec![0.0; n * n],
+                rhs: vec![0.0; m],
+                z_new: vec![0.0; m],
+                err: vec![0.0; m],
+            },
+            h_abs: 0.0,
+            direction: 1.0,
+            controller: PiController::new(tableau.error_order, PI_BETA),
+            stats: StepStats::default(),
         })
+    }
+
+    /// Length of the error-controlled part of `z`.
+    fn controlled_len(&self) -> usize {
+        if self.options.tangent_error_control {
+            self.z.len()
+        } else {
+            self.n
+        }
+    }
+
+    fn non_finite(&self) -> IntegrationError {
+        IntegrationError::NonFiniteState {
+            tau: self.t,
+            state: self.z[..self.n].to_vec(),
+        }
+    }
+
+    /// Evaluate `f, J, ∂f/∂τ` (and `∂J/∂τ` with tangents) at the step start,
+    /// once per accepted step: a rejected attempt reuses them.
+    fn ensure_start(&mut self) -> Result<(), IntegrationError> {
+        if self.start_valid {
+            return Ok(());
+        }
+        let (t, y) = (self.t, &self.z[..self.n]);
+        self.system.rhs(t, y, &mut self.f0);
+        self.system.jacobian(t, y, &mut self.jac0);
+        self.system.time_derivative(t, y, &mut self.dfdt0);
+        if self.k > 0 {
+            self.system.jacobian_time_derivative(t, y, &mut self.djdt0);
+        }
+        self.stats.rhs_evals += 1;
+        self.stats.jacobian_evals += 1;
+        let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
+        if !(finite(&self.f0) && finite(&self.jac0) && finite(&self.dfdt0) && finite(&self.djdt0)) {
+            return Err(self.non_finite());
+        }
+        self.start_valid = true;
+        Ok(())
+    }
+
+    /// Compute the stages of a step of signed size `h` into the workspace
+    /// (`z_new`, `err`, `u`) and return the scaled error norm (non-finite if
+    /// any stage or the new state is).
+    ///
+    /// # Errors
+    /// [`IntegrationError::LinearSolveFailed`] if `I/(hγ) − J` is singular.
+    fn attempt(&mut self, h: f64) -> Result<f64, IntegrationError> {
+        let (n, k) = (self.n, self.k);
+        let m = n * (1 + k);
+        let tab = self.tableau;
+        let len = self.controlled_len();
+        let Workspace {
+            w,
+            lu,
+            scratch,
+            u,
+            z_stage,
+            f_stage,
+            jac_stage,
+            dj,
+            rhs,
+            z_new,
+            err,
+        } = &mut self.work;
+        let (t0, z0) = (self.t, &self.z);
+        let y0 = &z0[..n];
+
+        let inv_hg = 1.0 / (h * tab.gamma);
+        for (wi, ji) in w.iter_mut().zip(&self.jac0) {
+            *wi = -ji;
+        }
+        for i in 0..n {
+            w[i * n + i] += inv_hg;
+        }
+        self.stats.factorizations += 1;
+        if !lu.factor(w) {
+            return Err(IntegrationError::LinearSolveFailed {
+                tau: t0,
+                h,
+                state: y0.to_vec(),
+            });
+        }
+
+        for i in 0..tab.stages {
+            // Stage argument z0 + Σ a_ij u_j (state and tangent alike).
+            z_stage.copy_from_slice(z0);
+            for j in 0..i {
+                let a = tab.a[i][j];
+                if a != 0.0 {
+                    let uj = &u[j * m..(j + 1) * m];
+                    for (zs, x) in z_stage.iter_mut().zip(uj) {
+                        *zs += a * x;
+                    }
+                }
+            }
+            // c_i = 1 exactly for the stiffly accurate stages: land on τ0 + h.
+            let ti = if tab.nodes[i] == 1.0 {
+                t0 + h
+            } else {
+                t0 + tab.nodes[i] * h
+            };
+            let dh = tab.time_weights[i] * h;
+
+            // rhs = f_aug(τ_i, z_i) + Σ (C_ij/h) u_j + h d_i ∂f_aug/∂τ, state part.
+            let f_i: &[f64] = if i == 0 {
+                &self.f0
+            } else {
+                self.system.rhs(ti, &z_stage[..n], f_stage);
+                self.stats.rhs_evals += 1;
+                f_stage
+            };
+            for r in 0..n {
+                rhs[r] = f_i[r] + dh * self.dfdt0[r];
+            }
+            // Tangent part: J(τ_i, y_i) Y_i + h d_i J_τ Y0 (+ D u^y below).
+            if k > 0 {
+                let j_i: &[f64] = if i == 0 {
+                    &self.jac0
+                } else {
+                    self.system.jacobian(ti, &z_stage[..n], jac_stage);
+                    self.stats.jacobian_evals += 1;
+                    jac_stage
+                };
+                for c in 0..k {
+                    let cols = (1 + c) * n..(2 + c) * n;
+                    mat_vec(n, j_i, &z_stage[cols.clone()], &mut rhs[cols]);
+                }
+            }
+            for j in 0..i {
+                let cij = tab.c_coupling[i][j] / h;
+                if cij != 0.0 {
+                    let uj = &u[j * m..(j + 1) * m];
+                    for (r, x) in rhs.iter_mut().zip(uj) {
+                        *r += cij * x;
+                    }
+                }
+            }
+
+            let ui = &mut u[i * m..(i + 1) * m];
+            ui[..n].copy_from_slice(&rhs[..n]);
+            lu.solve_in_place(&mut ui[..n], scratch);
+            if k > 0 {
+                // Block row of J_aug below the state: W u^{Y_c} = r^{Y_c} + D_c u^y,
+                // D_c u^y = (Σ_l ∂J/∂y_l u^y_l) Y0_c, evaluated at the step start.
+                self.system.jacobian_directional(t0, y0, &ui[..n], dj);
+                if dh != 0.0 {
+                    for (d, jt) in dj.iter_mut().zip(&self.djdt0) {
+                        *d += dh * jt;
+                    }
+                }
+                for c in 0..k {
+                    let cols = (1 + c) * n..(2 + c) * n;
+                    mat_vec(n, dj, &z0[cols.clone()], &mut ui[cols.clone()]);
+                    for (x, r) in ui[cols.clone()].iter_mut().zip(&rhs[cols.clone()]) {
+                        *x += r;
+                    }
+                    lu.solve_in_place(&mut ui[cols], scratch);
+                }
+            }
+            self.stats.linear_solves += 1 + k as u64;
+        }
+
+        z_new.copy_from_slice(z0);
+        err.iter_mut().for_each(|e| *e = 0.0);
+        for i in 0..tab.stages {
+            let ui = &u[i * m..(i + 1) * m];
+            let (b, e) = (tab.b[i], tab.e[i]);
+            if b != 0.0 {
+                for (zn, x) in z_new.iter_mut().zip(ui) {
+                    *zn += b * x;
+                }
+            }
+            if e != 0.0 {
+                for (er, x) in err.iter_mut().zip(ui) {
+                    *er += e * x;
+                }
+            }
+        }
+        if !z_new.iter().all(|x| x.is_finite()) {
+            return Ok(f64::INFINITY);
+        }
+        Ok(control::error_norm(
+            err,
+            z0,
+            z_new,
+            self.options.tolerances,
+            len,
+        ))
+    }
+
+    /// Make the attempted step the current one (`t_new` exactly, to land on limits).
+    fn accept(&mut self, t_new: f64) {
+        let n = self.n;
+        let m = self.z.len();
+        let tab = self.tableau;
+        self.y_prev.copy_from_slice(&self.z[..n]);
+        for (r, row) in tab.dense.iter().enumerate() {
+            let kr = &mut self.dense[r * n..(r + 1) * n];
+            kr.iter_mut().for_each(|x| *x = 0.0);
+            for (j, &hj) in row.iter().enumerate().take(tab.stages) {
+                let uj = &self.work.u[j * m..j * m + n];
+                for (x, v) in kr.iter_mut().zip(uj) {
+                    *x += hj * v;
+                }
+            }
+        }
+        self.z.copy_from_slice(&self.work.z_new);
+        self.t_prev = self.t;
+        self.t = t_new;
+        self.start_valid = false;
+        self.stats.accepted += 1;
+    }
+
+    /// Take one step of exactly `h` (signed) without error control; returns the
+    /// scaled error norm. Used by the convergence-order tests.
+    #[cfg(test)]
+    pub(crate) fn step_fixed(&mut self, h: f64) -> Result<f64, IntegrationError> {
+        self.ensure_start()?;
+        let err = self.attempt(h)?;
+        self.accept(self.t + h);
+        Ok(err)
+    }
+
+    /// Error estimate `y1 − ŷ1` of the last step (state then tangent).
+    #[cfg(test)]
+    pub(crate) fn last_error_estimate(&self) -> &[f64] {
+        &self.work.err
+    }
+
+    fn step_too_small(&self, h: f64, h_min: f64) -> IntegrationError {
+        IntegrationError::StepSizeTooSmall {
+            tau: self.t,
+            h,
+            h_min,
+            state: self.z[..self.n].to_vec(),
+        }
     }
 }
 
 impl<S: System> Stepper for Rodas5P<S> {
     fn dim(&self) -> usize {
-        0
+        self.n
     }
+
     fn tangent_columns(&self) -> usize {
-        0
+        self.k
     }
+
     fn t(&self) -> f64 {
-        0.0
+        self.t
     }
+
     fn t_prev(&self) -> f64 {
-        0.0
+        self.t_prev
     }
+
     fn state(&self) -> &[f64] {
-        &[]
+        &self.z[..self.n]
     }
+
     fn tangent(&self) -> &[f64] {
-        &[]
+        &self.z[self.n..]
     }
-    fn set_tangent(&mut self, _tangent: &[f64]) {}
-    fn step(&mut self, _t_limit: f64) -> Result<(), IntegrationError> {
-        Ok(())
+
+    /// # Panics
+    /// If `tangent.len() != n k`.
+    fn set_tangent(&mut self, tangent: &[f64]) {
+        assert_eq!(tangent.len(), self.n * self.k, "tangent length must be n k");
+        self.z[self.n..].copy_from_slice(tangent);
     }
-    fn interpolate(&self, _t: f64, _out: &mut [f64]) {}
+
+    /// One accepted step towards `t_limit` (a no-op if `t_limit == t()`).
+    ///
+    /// Rejected attempts shrink `h` and reuse the step-start Jacobian; a
+    /// non-finite attempt is treated as a rejection with the largest shrink.
+    ///
+    /// # Errors
+    /// - [`IntegrationError::LinearSolveFailed`]: `I/(hγ) − J` singular;
+    /// - [`IntegrationError::NonFiniteState`]: `f` or `J` non-finite at the
+    ///   step start, or attempts stay non-finite down to the step floor;
+    /// - [`IntegrationError::StepSizeTooSmall`]: `|h| < 16 ε |τ|`.
+    fn step(&mut self, t_limit: f64) -> Result<(), IntegrationError> {
+        if t_limit.is_nan() {
+            return Err(IntegrationError::InvalidSetting {
+                name: "t_limit",
+                value: t_limit.to_string(),
+                expected: "a number",
+            });
+        }
+        if t_limit == self.t {
+            return Ok(());
+        }
+        let direction = (t_limit - self.t).signum();
+        self.ensure_start()?;
+        if self.h_abs == 0.0 || direction != self.direction {
+            let h_max = self.options.h_max;
+            self.h_abs = match self.options.h_init {
+                Some(h) => h.min(h_max),
+                None => {
+                    let n = self.n;
+                    let sys = &self.system;
+                    self.stats.rhs_evals += 1;
+                    control::initial_step(
+                        self.t,
+                        &self.z[..n],
+                        &self.f0,
+                        direction,
+                        self.tableau.error_order,
+                        self.options.tolerances,
+                        h_max,
+                        |t, y, out| sys.rhs(t, y, out),
+                    )
+                }
+            };
+            self.direction = direction;
+            self.controller = PiController::new(self.tableau.error_order, PI_BETA);
+        }
+
+        let h_min = H_MIN_RELATIVE * self.t.abs() + f64::MIN_POSITIVE;
+        let mut non_finite = false;
+        loop {
+            let remaining = (t_limit - self.t).abs();
+            let mut h_abs = self.h_abs.min(self.options.h_max);
+            // Stretch by up to 1 % rather than leave a sliver of a step.
+            let last = 1.01 * h_abs >= remaining;
+            if last {
+                h_abs = remaining;
+            } else if h_abs < h_min {
+                return Err(if non_finite {
+                    self.non_finite()
+                } else {
+                    self.step_too_small(direction * h_abs, h_min)
+                });
+            }
+            let h = direction * h_abs;
+            let err = self.attempt(h)?;
+            let decision = self.controller.decide(h_abs, err);
+            if decision.accept {
+                self.accept(if last { t_limit } else { self.t + h });
+                self.h_abs = decision.h_next;
+                return Ok(());
+            }
+            self.stats.rejected += 1;
+            if err.is_finite() {
+                self.h_abs = decision.h_next;
+            } else {
+                non_finite = true;
+                self.h_abs = h_abs * MIN_FACTOR;
+            }
+            if last && self.h_abs < h_min {
+                // Even the remaining sliver failed and cannot be split further.
+                return Err(if non_finite {
+                    self.non_finite()
+                } else {
+                    self.step_too_small(direction * self.h_abs, h_min)
+                });
+            }
+        }
+    }
+
+    /// Order-4 continuous extension of the state:
+    /// `y(θ) = (1 − θ) y0 + θ (y1 + (1 − θ)(K_1 + θ (K_2 + θ K_3)))`, `θ = (τ − τ0)/h`.
+    fn interpolate(&self, t: f64, out: &mut [f64]) {
+        let n = self.n;
+        let h = self.t - self.t_prev;
+        if h == 0.0 {
+            out[..n].copy_from_slice(&self.z[..n]);
+            return;
+        }
+        let theta = (t - self.t_prev) / h;
+        let theta1 = 1.0 - theta;
+        let (k1, rest) = self.dense.split_at(n);
+        let (k2, k3) = rest.split_at(n);
+        for i in 0..n {
+            let poly = k1[i] + theta * (k2[i] + theta * k3[i]);
+            out[i] = theta1 * self.y_prev[i] + theta * (self.z[i] + theta1 * poly);
+        }
+    }
+
     fn stats(&self) -> StepStats {
-        StepStats::default()
+        self.stats
     }
+
     fn max_steps(&self) -> u64 {
-        0
+        self.options.max_steps
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::integrate::Tolerances;
+
+    // ---------------------------------------------------------------- systems
+
+    /// Hopf normal form `r' = r(1 − r²)`, `φ' = 1` in Cartesian coordinates:
+    /// nonlinear, non-stiff, `r(τ) = (1 + (1/r0² − 1) e^{−2τ})^{−1/2}`.
+    struct Hopf;
+
+    impl Hopf {
+        fn exact(t: f64, y0: &[f64]) -> [f64; 2] {
+            let r0 = (y0[0] * y0[0] + y0[1] * y0[1]).sqrt();
+            let phi0 = y0[1].atan2(y0[0]);
+            let r = 1.0 / (1.0 + (1.0 / (r0 * r0) - 1.0) * (-2.0 * t).exp()).sqrt();
+            [r * (phi0 + t).cos(), r * (phi0 + t).sin()]
+        }
+    }
+
+    impl System for Hopf {
+        fn dim(&self) -> usize {
+            2
+        }
+        fn rhs(&self, _t: f64, y: &[f64], d: &mut [f64]) {
+            let s = 1.0 - y[0] * y[0] - y[1] * y[1];
+            d[0] = y[0] * s - y[1];
+            d[1] = y[1] * s + y[0];
+        }
+        fn jacobian(&self, _t: f64, y: &[f64], j: &mut [f64]) {
+            let s = 1.0 - y[0] * y[0] - y[1] * y[1];
+            j[0] = s - 2.0 * y[0] * y[0];
+            j[1] = -2.0 * y[0] * y[1] - 1.0;
+            j[2] = -2.0 * y[0] * y[1] + 1.0;
+            j[3] = s - 2.0 * y[1] * y[1];
+        }
+        fn time_derivative(&self, _t: f64, _y: &[f64], d: &mut [f64]) {
+            d.iter_mut().for_each(|x| *x = 0.0);
+        }
+        fn state_names(&self) -> Vec<String> {
+            vec!["x".into(), "y".into()]
+        }
+    }
+
+    /// Prothero–Robinson `y' = λ (y − φ(τ)) + φ'(τ)`, `φ = sin`, solution `y = sin τ`
+    /// for `y(0) = 0`. Non-autonomous; stiff for `λ ≪ 0`.
+    struct ProtheroRobinson {
+        lambda: f64,
+    }
+
+    impl System for ProtheroRobinson {
+        fn dim(&self) -> usize {
+            1
+        }
+        fn rhs(&self, t: f64, y: &[f64], d: &mut [f64]) {
+            d[0] = self.lambda * (y[0] - t.sin()) + t.cos();
+        }
+        fn jacobian(&self, _t: f64, _y: &[f64], j: &mut [f64]) {
+            j[0] = self.lambda;
+        }
+        fn time_derivative(&self, t: f64, _y: &[f64], d: &mut [f64]) {
+            d[0] = -self.lambda * t.cos() - t.sin();
+        }
+        fn jacobian_directional(&self, _t: f64, _y: &[f64], _v: &[f64], dj: &mut [f64]) {
+            dj[0] = 0.0;
+        }
+        fn jacobian_time_derivative(&self, _t: f64, _y: &[f64], dj: &mut [f64]) {
+            dj[0] = 0.0;
+        }
+        fn state_names(&self) -> Vec<String> {
+            vec!["y".into()]
+        }
+    }
+
+    /// Stiff linear `y' = A y`, `A = S diag(λ1, λ2) S⁻¹`, `S = [[1, 1], [1, 2]]`:
+    /// `exp(Aτ) = S diag(e^{λ1 τ}, e^{λ2 τ}) S⁻¹` (non-normal, strongly coupled).
+    struct StiffLinear {
+        l1: f64,
+        l2: f64,
+    }
+
+    impl StiffLinear {
+        /// Row-major `S diag(g(λ1), g(λ2)) S⁻¹`, `S⁻¹ = [[2, −1], [−1, 1]]`.
+        fn func(&self, g: impl Fn(f64) -> f64) -> [f64; 4] {
+            let (a, b) = (g(self.l1), g(self.l2));
+            [2.0 * a - b, -a + b, 2.0 * a - 2.0 * b, -a + 2.0 * b]
+        }
+        fn expm(&self, t: f64) -> [f64; 4] {
+            self.func(|l| (l * t).exp())
+        }
+    }
+
+    impl System for StiffLinear {
+        fn dim(&self) -> usize {
+            2
+        }
+        fn rhs(&self, _t: f64, y: &[f64], d: &mut [f64]) {
+            let a = self.func(|l| l);
+            mat_vec(2, &a, y, d);
+        }
+        fn jacobian(&self, _t: f64, _y: &[f64], j: &mut [f64]) {
+            j.copy_from_slice(&self.func(|l| l));
+        }
+        fn time_derivative(&self, _t: f64, _y: &[f64], d: &mut [f64]) {
+            d.iter_mut().for_each(|x| *x = 0.0);
+        }
+        fn jacobian_directional(&self, _t: f64, _y: &[f64], _v: &[f64], dj: &mut [f64]) {
+            dj.iter_mut().for_each(|x| *x = 0.0);
+        }
+        fn jacobian_time_derivative(&self, _t: f64, _y: &[f64], dj: &mut [f64]) {
+            dj.iter_mut().for_each(|x| *x = 0.0);
+        }
+        fn state_names(&self) -> Vec<String> {
+            vec!["y1".into(), "y2".into()]
+        }
+    }
+
+    /// Van der Pol `y1' = y2`, `y2' = μ (1 − y1²) y2 − y1`.
+    struct VanDerPol {
+        mu: f64,
+    }
+
+    impl System for VanDerPol {
+        fn dim(&self) -> usize {
+            2
+        }
+        fn rhs(&self, _t: f64, y: &[f64], d: &mut [f64]) {
+            d[0] = y[1];
+            d[1] = self.mu * (1.0 - y[0] * y[0]) * y[1] - y[0];
+        }
+        fn jacobian(&self, _t: f64, y: &[f64], j: &mut [f64]) {
+            j[0] = 0.0;
+            j[1] = 1.0;
+            j[2] = -2.0 * self.mu * y[0] * y[1] - 1.0;
+            j[3] = self.mu * (1.0 - y[0] * y[0]);
+        }
+        fn time_derivative(&self, _t: f64, _y: &[f64], d: &mut [f64]) {
+            d.iter_mut().for_each(|x| *x = 0.0);
+        }
+        fn state_names(&self) -> Vec<String> {
+            vec!["y1".into(), "y2".into()]
+        }
+    }
+
+    /// Parametrically forced damped pendulum
+    /// `θ'' + c θ' + (1 + ε cos τ) sin θ = μ cos τ` — non-autonomous with a
+    /// time-dependent Jacobian; all second derivatives exact.
+    struct ForcedPendulum;
+
+    const C_DAMP: f64 = 0.3;
+    const EPS: f64 = 0.5;
+    const MU: f64 = 1.2;
+
+    impl System for ForcedPendulum {
+        fn dim(&self) -> usize {
+            2
+        }
+        fn rhs(&self, t: f64, y: &[f64], d: &mut [f64]) {
+            d[0] = y[1];
+            d[1] = -C_DAMP * y[1] - (1.0 + EPS * t.cos()) * y[0].sin() + MU * t.cos();
+        }
+        fn jacobian(&self, t: f64, y: &[f64], j: &mut [f64]) {
+            j[0] = 0.0;
+            j[1] = 1.0;
+            j[2] = -(1.0 + EPS * t.cos()) * y[0].cos();
+            j[3] = -C_DAMP;
+        }
+        fn time_derivative(&self, t: f64, y: &[f64], d: &mut [f64]) {
+            d[0] = 0.0;
+            d[1] = EPS * t.sin() * y[0].sin() - MU * t.sin();
+        }
+        fn jacobian_directional(&self, t: f64, y: &[f64], v: &[f64], dj: &mut [f64]) {
+            dj.iter_mut().for_each(|x| *x = 0.0);
+            dj[2] = (1.0 + EPS * t.cos()) * y[0].sin() * v[0];
+        }
+        fn jacobian_time_derivative(&self, t: f64, y: &[f64], dj: &mut [f64]) {
+            dj.iter_mut().for_each(|x| *x = 0.0);
+            dj[2] = EPS * t.sin() * y[0].cos();
+        }
+        fn state_names(&self) -> Vec<String> {
+            vec!["theta".into(), "omega".into()]
+        }
+    }
+
+    // ---------------------------------------------------------------- helpers
+
+    fn opts(tol: f64) -> StepperOptions {
+        StepperOptions {
+            tolerances: Tolerances {
+                rtol: tol,
+                atol: tol,
+            },
+            ..StepperOptions::default()
+        }
+    }
+
+    /// Step until `t_end` exactly (the drivers are not used here on purpose).
+    fn run<S: System>(st: &mut Rodas5P<S>, t_end: f64) {
+        let mut guard = 0u64;
+        while st.t() != t_end {
+            st.step(t_end).expect("integration failed");
+            guard += 1;
+            assert!(guard < 10_000_000, "runaway");
+        }
+    }
+
+    fn fixed_run<S: System>(sys: S, y0: &[f64], t_end: f64, steps: usize) -> Vec<f64> {
+        let mut st = Rodas5P::new(sys, 0.0, y0, &[], opts(1e-6)).unwrap();
+        let h = t_end / steps as f64;
+        for _ in 0..steps {
+            st.step_fixed(h).unwrap();
+        }
+        st.state().to_vec()
+    }
+
+    fn max_abs_diff(a: &[f64], b: &[f64]) -> f64 {
+        a.iter()
+            .zip(b)
+            .map(|(x, y)| (x - y).abs())
+            .fold(0.0, f64::max)
+    }
+
+    /// Observed orders `log2(e(h) / e(h/2))` for a sequence of halved steps.
+    fn orders(errors: &[f64]) -> Vec<f64> {
+        errors.windows(2).map(|w| (w[0] / w[1]).log2()).collect()
+    }
+
+    // ---------------------------------------------------------------- order
+
+    #[test]
+    fn global_order_is_5_on_nonlinear_problem() {
+        let y0 = [0.5, 0.0];
+        let t_end = 2.0;
+        let exact = Hopf::exact(t_end, &y0);
+        let errs: Vec<f64> = [8, 16, 32, 64]
+            .iter()
+            .map(|&s| max_abs_diff(&fixed_run(Hopf, &y0, t_end, s), &exact))
+            .collect();
+        let p = orders(&errs);
+        eprintln!("Hopf global errors {errs:?}, orders {p:?}");
+        assert!(p.iter().all(|&q| (4.6..5.7).contains(&q)), "orders {p:?}");
+    }
+
+    #[test]
+    fn global_order_is_5_on_non_autonomous_problem() {
+        // y' = −(y − sin τ) + cos τ, y = sin τ: exercises the ∂f/∂τ terms
+        // (dropping them gives order 1).
+        let t_end = 3.0;
+        let errs: Vec<f64> = [8, 16, 32, 64]
+            .iter()
+            .map(|&s| {
+                let y = fixed_run(ProtheroRobinson { lambda: -1.0 }, &[0.0], t_end, s);
+                (y[0] - t_end.sin()).abs()
+            })
+            .collect();
+        let p = orders(&errs);
+        eprintln!("non-autonomous global errors {errs:?}, orders {p:?}");
+        assert!(p.iter().all(|&q| (4.6..5.7).contains(&q)), "orders {p:?}");
+    }
+
+    #[test]
+    fn local_orders_of_solution_embedded_and_dense_output() {
+        // One step from the exact value: local error O(h^{p+1}).
+        let y0 = [0.5, 0.0];
+        let mut main = Vec::new();
+        let mut embedded = Vec::new();
+        let mut dense = Vec::new();
+        for &h in &[0.1, 0.05, 0.025, 0.0125] {
+            let mut st = Rodas5P::new(Hopf, 0.0, &y0, &[], opts(1e-6)).unwrap();
+            st.step_fixed(h).unwrap();
+            let exact = Hopf::exact(h, &y0);
+            main.push(max_abs_diff(st.state(), &exact));
+            let emb: Vec<f64> = st
+                .state()
+                .iter()
+                .zip(st.last_error_estimate())
+                .map(|(y, e)| y - e)
+                .collect();
+            embedded.push(max_abs_diff(&emb, &exact));
+            let mut mid = [0.0; 2];
+            st.interpolate(0.5 * h, &mut mid);
+            dense.push(max_abs_diff(&mid, &Hopf::exact(0.5 * h, &y0)));
+        }
+        let (pm, pe, pd) = (orders(&main), orders(&embedded), orders(&dense));
+        eprintln!("local orders: main {pm:?}, embedded {pe:?}, dense {pd:?}");
+        assert!(pm.iter().all(|&q| (5.5..6.8).contains(&q)), "main {pm:?}");
+        assert!(
+            pe.iter().all(|&q| (4.6..5.9).contains(&q)),
+            "embedded {pe:?}"
+        );
+        assert!(pd.iter().all(|&q| (4.5..5.8).contains(&q)), "dense {pd:?}");
+    }
+
+    #[test]
+    fn dense_output_matches_endpoints() {
+        let mut st = Rodas5P::new(Hopf, 0.0, &[0.5, 0.0], &[], opts(1e-8)).unwrap();
+        st.step(1.0).unwrap();
+        let (mut a, mut b) = ([0.0; 2], [0.0; 2]);
+        st.interpolate(st.t_prev(), &mut a);
+        st.interpolate(st.t(), &mut b);
+        assert!(max_abs_diff(&a, &[0.5, 0.0]) < 1e-15);
+        assert!(max_abs_diff(&b, st.state()) < 1e-15);
+    }
+
+    // ---------------------------------------------------------------- adaptive accuracy
+
+    /// Error of an adaptive run in units of the tolerance, forward and backward.
+    #[test]
+    fn error_in_tolerance_units_forward_and_backward() {
+        for &tol in &[1e-5, 1e-7, 1e-9] {
+            for &t_end in &[5.0, -5.0] {
+                let y0 = [0.5, 0.0];
+                let mut st = Rodas5P::new(Hopf, 0.0, &y0, &[], opts(tol)).unwrap();
+                run(&mut st, t_end);
+                let err = max_abs_diff(st.state(), &Hopf::exact(t_end, &y0));
+                let s = st.stats();
+                eprintln!(
+                    "tol {tol:e} t_end {t_end}: error/tol = {:.3}, steps {} + {} rejected",
+                    err / tol,
+                    s.accepted,
+                    s.rejected
+                );
+                assert!(
+                    err / tol < 10.0,
+                    "error {err:e} at tol {tol:e}, t_end {t_end}"
+                );
+                // Sampling the dense output in a backward step works too.
+                let mut mid = [0.0; 2];
+                let tm = 0.5 * (st.t() + st.t_prev());
+                st.interpolate(tm, &mut mid);
+                assert!(max_abs_diff(&mid, &Hopf::exact(tm, &y0)) / tol < 10.0);
+            }
+        }
+    }
+
+    #[test]
+    fn prothero_robinson_stiff_is_accurate_with_few_steps() {
+        let tol = 1e-6;
+        let sys = ProtheroRobinson { lambda: -1e6 };
+        let mut st = Rodas5P::new(sys, 0.0, &[0.0], &[], opts(tol)).unwrap();
+        let t_end = 10.0;
+        run(&mut st, t_end);
+        let err = (st.state()[0] - t_end.sin()).abs();
+        let s = st.stats();
+        eprintln!(
+            "Prothero-Robinson λ=-1e6: error/tol = {:.3}, stats {s:?}",
+            err / tol
+        );
+        assert!(err / tol < 5.0, "error {err:e}");
+        // Accuracy-limited: a step of O(0.1) on a period-2π solution.
+        assert!(s.accepted + s.rejected < 300, "{s:?}");
+    }
+
+    #[test]
+    fn stiff_linear_system_matches_matrix_exponential() {
+        let tol = 1e-7;
+        let sys = StiffLinear { l1: -1.0, l2: -1e4 };
+        let e = sys.expm(3.0);
+        let y0 = [1.0, 0.5];
+        let mut exact = [0.0; 2];
+        mat_vec(2, &e, &y0, &mut exact);
+        let mut st = Rodas5P::new(sys, 0.0, &y0, &[], opts(tol)).unwrap();
+        run(&mut st, 3.0);
+        let err = max_abs_diff(st.state(), &exact);
+        let s = st.stats();
+        eprintln!("stiff linear: error/tol = {:.3}, stats {s:?}", err / tol);
+        assert!(err / tol < 5.0, "error {err:e}");
+        assert!(s.accepted + s.rejected < 200, "{s:?}");
+    }
+
+    #[test]
+    fn van_der_pol_mu_1000_one_period() {
+        // Period ≈ (3 − 2 ln 2) μ ≈ 1614 for μ = 1000.
+        let mut st =
+            Rodas5P::new(VanDerPol { mu: 1000.0 }, 0.0, &[2.0, 0.0], &[], opts(1e-6)).unwrap();
+        run(&mut st, 1700.0);
+        let s = st.stats();
+        eprintln!(
+            "Van der Pol μ=1000 to τ=1700: y = {:?}, stats {s:?}",
+            st.state()
+        );
+        assert!(s.accepted + s.rejected < 3000, "{s:?}");
+        // One step start → one Jacobian: rejections reuse it.
+        assert_eq!(s.jacobian_evals, s.accepted);
+        assert_eq!(s.factorizations, s.accepted + s.rejected);
+        // Back near the start of the cycle (y1 close to ±2 on the slow branch).
+        assert!(st.state()[0].abs() > 1.5 && st.state()[0].abs() < 2.01);
+    }
+
+    // ---------------------------------------------------------------- tangent
+
+    #[test]
+    fn tangent_of_linear_system_is_matrix_exponential() {
+        let sys = StiffLinear {
+            l1: -0.5,
+            l2: -2000.0,
+        };
+        let t_end = 2.0;
+        let e = sys.expm(t_end);
+        // Y0 = I, column-major.
+        let mut st =
+            Rodas5P::new(&sys, 0.0, &[1.0, -1.0], &[1.0, 0.0, 0.0, 1.0], opts(1e-8)).unwrap();
+        run(&mut st, t_end);
+        let y = st.tangent();
+        // Column-major tangent vs row-major exponential.
+        let worst = (0..2)
+            .flat_map(|c| (0..2).map(move |i| (c, i)))
+            .map(|(c, i)| (y[c * 2 + i] - e[i * 2 + c]).abs())
+            .fold(0.0, f64::max);
+        eprintln!("tangent vs exp(Aτ): {worst:e}, stats {:?}", st.stats());
+        assert!(worst < 1e-7, "{worst:e}");
+    }
+
+    #[test]
+    fn tangent_matches_finite_difference_of_flow_map() {
+        let y0 = [0.3, -0.2];
+        let t_end = 6.0;
+        let tight = opts(1e-11);
+        let flow = |y: &[f64]| {
+            let mut st = Rodas5P::new(ForcedPendulum, 0.0, y, &[], tight).unwrap();
+            run(&mut st, t_end);
+            st.state().to_vec()
+        };
+        let mut st = Rodas5P::new(ForcedPendulum, 0.0, &y0, &[1.0, 0.0, 0.0, 1.0], tight).unwrap();
+        run(&mut st, t_end);
+        let y = st.tangent().to_vec();
+        let d = 1e-5;
+        let mut worst: f64 = 0.0;
+        for c in 0..2 {
+            let (mut yp, mut ym) = (y0, y0);
+            yp[c] += d;
+            ym[c] -= d;
+            let (fp, fm) = (flow(&yp), flow(&ym));
+            for i in 0..2 {
+                let fd = (fp[i] - fm[i]) / (2.0 * d);
+                worst = worst.max((fd - y[c * 2 + i]).abs() / (1.0 + fd.abs()));
+            }
+        }
+        eprintln!("tangent vs FD of flow: {worst:e}");
+        assert!(worst < 1e-6, "{worst:e}");
+    }
+
+    #[test]
+    fn tangent_is_exact_derivative_of_one_discrete_step() {
+        // The augmented method differentiates the Rosenbrock step exactly:
+        // a fixed step of the tangent equals the FD of the fixed-step map to
+        // FD accuracy, independent of h (no O(h^p) discrepancy).
+        let y0 = [1.0, 0.4];
+        let h = 0.7;
+        let step_map = |y: &[f64]| {
+            let mut st = Rodas5P::new(ForcedPendulum, 0.3, y, &[], opts(1e-6)).unwrap();
+            st.step_fixed(h).unwrap();
+            st.state().to_vec()
+        };
+        let mut st =
+            Rodas5P::new(ForcedPendulum, 0.3, &y0, &[1.0, 0.0, 0.0, 1.0], opts(1e-6)).unwrap();
+        st.step_fixed(h).unwrap();
+        let d = 1e-6;
+        let mut worst: f64 = 0.0;
+        for c in 0..2 {
+            let (mut yp, mut ym) = (y0, y0);
+            yp[c] += d;
+            ym[c] -= d;
+            let (fp, fm) = (step_map(&yp), step_map(&ym));
+            for i in 0..2 {
+                let fd = (fp[i] - fm[i]) / (2.0 * d);
+                worst = worst.max((fd - st.tangent()[c * 2 + i]).abs());
+            }
+        }
+        eprintln!("one-step tangent vs FD of step map: {worst:e}");
+        assert!(worst < 1e-8, "{worst:e}");
+    }
+
+    #[test]
+    fn set_tangent_restarts_the_columns() {
+        let sys = StiffLinear {
+            l1: -1.0,
+            l2: -500.0,
+        };
+        let mut st = Rodas5P::new(&sys, 0.0, &[1.0, 1.0], &[1.0, 0.0], opts(1e-9)).unwrap();
+        run(&mut st, 1.0);
+        st.set_tangent(&[0.0, 1.0]);
+        run(&mut st, 2.5);
+        let e = sys.expm(1.5);
+        let expect = [e[1], e[3]]; // exp(A·1.5) e_2
+        let worst = max_abs_diff(st.tangent(), &expect);
+        assert!(worst < 1e-7, "{worst:e}");
+    }
+
+    #[test]
+    fn tangent_error_control_switch() {
+        // Excluding the tangent from the norm can only allow larger steps.
+        let count = |control: bool| {
+            let o = StepperOptions {
+                tangent_error_control: control,
+                ..opts(1e-8)
+            };
+            let mut st =
+                Rodas5P::new(ForcedPendulum, 0.0, &[0.3, 0.0], &[1.0, 0.0, 0.0, 1.0], o).unwrap();
+            run(&mut st, 20.0);
+            st.stats()
+        };
+        let (with, without) = (count(true), count(false));
+        eprintln!("tangent in norm: {with:?}; not: {without:?}");
+        assert!(with.accepted >= without.accepted);
+        // 8 stages × (1 + 2 columns) solves per attempt.
+        assert_eq!(with.linear_solves, 24 * (with.accepted + with.rejected));
+    }
+
+    // ---------------------------------------------------------------- controls and errors
+
+    #[test]
+    fn h_max_is_respected_and_limit_is_hit_exactly() {
+        let o = StepperOptions {
+            h_max: 0.05,
+            ..opts(1e-4)
+        };
+        let mut st = Rodas5P::new(Hopf, 0.0, &[0.5, 0.0], &[], o).unwrap();
+        while st.t() != 1.0 {
+            st.step(1.0).unwrap();
+            assert!(st.t() - st.t_prev() <= 0.05 * (1.0 + 1e-12));
+        }
+        assert_eq!(st.t(), 1.0);
+        assert!(st.stats().accepted >= 20);
+    }
+
+    #[test]
+    fn singular_iteration_matrix_is_a_typed_error() {
+        // J = 1/(hγ) exactly makes I/(hγ) − J zero.
+        let h = 0.125;
+        let lambda = 1.0 / (h * RODAS5P.gamma);
+        let o = StepperOptions {
+            h_init: Some(h),
+            ..opts(1e-6)
+        };
+        let mut st = Rodas5P::new(ProtheroRobinson { lambda }, 0.0, &[0.0], &[], o).unwrap();
+        match st.step(10.0) {
+            Err(IntegrationError::LinearSolveFailed { h: hh, .. }) => assert_eq!(hh, h),
+            other => panic!("expected LinearSolveFailed, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn blow_up_is_a_typed_error() {
+        // y' = y², y(0) = 1: y = 1/(1 − τ) blows up at τ = 1.
+        struct Blow;
+        impl System for Blow {
+            fn dim(&self) -> usize {
+                1
+            }
+            fn rhs(&self, _t: f64, y: &[f64], d: &mut [f64]) {
+                d[0] = y[0] * y[0];
+            }
+            fn jacobian(&self, _t: f64, y: &[f64], j: &mut [f64]) {
+                j[0] = 2.0 * y[0];
+            }
+            fn state_names(&self) -> Vec<String> {
+                vec!["y".into()]
+            }
+        }
+        let mut st = Rodas5P::new(Blow, 0.0, &[1.0], &[], opts(1e-8)).unwrap();
+        let res = loop {
+            match st.step(2.0) {
+                Ok(()) if st.t() == 2.0 => break Ok(()),
+                Ok(()) => {}
+                Err(e) => break Err(e),
+            }
+        };
+        match res {
+            Err(IntegrationError::StepSizeTooSmall { tau, .. })
+            | Err(IntegrationError::NonFiniteState { tau, .. })
+            | Err(IntegrationError::LinearSolveFailed { tau, .. }) => {
+                assert!((tau - 1.0).abs() < 1e-3, "failed at {tau}")
+            }
+            other => panic!("expected a typed failure near τ = 1, got {other:?}"),
+        }
+    }
+
+    #[test]
+    fn non_finite_rhs_is_a_typed_error() {
+        struct Nan;
+        impl System for Nan {
+            fn dim(&self) -> usize {
+                1
+            }
+            fn rhs(&self, _t: f64, _y: &[f64], d: &mut [f64]) {
+                d[0] = f64::NAN;
+            }
+            fn jacobian(&self, _t: f64, _y: &[f64], j: &mut [f64]) {
+                j[0] = 0.0;
+            }
+            fn state_names(&self) -> Vec<String> {
+                vec!["y".into()]
+            }
+        }
+        let mut st = Rodas5P::new(Nan, 0.0, &[1.0], &[], opts(1e-6)).unwrap();
+        assert!(matches!(
+            st.step(1.0),
+            Err(IntegrationError::NonFiniteState { .. })
+        ));
+    }
+
+    #[test]
+    fn invalid_settings_are_rejected() {
+        let o = StepperOptions {
+            tolerances: Tolerances {
+                rtol: -1.0,
+                atol: 1e-6,
+            },
+            ..StepperOptions::default()
+        };
+        assert!(matches!(
+            Rodas5P::new(Hopf, 0.0, &[1.0, 0.0], &[], o),
+            Err(IntegrationError::InvalidSetting { .. })
+        ));
+        assert!(Rodas5P::new(Hopf, 0.0, &[1.0], &[], opts(1e-6)).is_err());
+        assert!(Rodas5P::new(Hopf, 0.0, &[1.0, 0.0], &[1.0], opts(1e-6)).is_err());
     }
 }

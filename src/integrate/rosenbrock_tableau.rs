@@ -245,6 +245,8 @@ mod tests {
         gam: Vec<Vec<f64>>,
     }
 
+    // Index loops mirror the matrix formulas (triangular inversion, products).
+    #[allow(clippy::needless_range_loop)]
     fn classical(t: &RosenbrockTableau) -> Classical {
         let s = t.stages;
         // G = Γ⁻¹ is lower triangular with diagonal 1/γ; invert by forward substitution.
@@ -368,7 +370,11 @@ mod tests {
         for i in 0..t.stages {
             let c: f64 = cl.alpha[i].iter().sum();
             let d: f64 = cl.gam[i].iter().sum();
-            assert!((c - t.nodes[i]).abs() < 1e-12, "c_{i}: {c} vs {}", t.nodes[i]);
+            assert!(
+                (c - t.nodes[i]).abs() < 1e-12,
+                "c_{i}: {c} vs {}",
+                t.nodes[i]
+            );
             assert!(
                 (d - t.time_weights[i]).abs() < 1e-12,
                 "d_{i}: {d} vs {}",
@@ -421,12 +427,17 @@ mod tests {
                     theta * t.b[j]
                         + theta
                             * (1.0 - theta)
-                            * (t.dense[0][j] + theta * t.dense[1][j] + theta * theta * t.dense[2][j])
+                            * (t.dense[0][j]
+                                + theta * t.dense[1][j]
+                                + theta * theta * t.dense[2][j])
                 })
                 .collect();
             let w = times_gamma(&cl, &w);
             let v = worst_violation(&cl, &w, 4, theta);
-            assert!(v < 1e-11, "dense order-4 conditions at θ = {theta} violated by {v:e}");
+            assert!(
+                v < 1e-11,
+                "dense order-4 conditions at θ = {theta} violated by {v:e}"
+            );
         }
     }
 }
