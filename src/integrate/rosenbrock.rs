@@ -1174,4 +1174,308 @@ mod tests {
         assert!(Rodas5P::new(Hopf, 0.0, &[1.0], &[], opts(1e-6)).is_err());
         assert!(Rodas5P::new(Hopf, 0.0, &[1.0, 0.0], &[1.0], opts(1e-6)).is_err());
     }
+
+    // ---------------------------------------------------------------- the paper's stiff system
+
+    /// Test-local hybrid pendulum (SPEC Eqs. 24–25, baseline parameters), state
+    /// `(θc, θc', θp, θp', θp'')`; the model proper lives in `models/`.
+    struct Hybrid {
+        mu_bar: f64,
+    }
+
+    const LC: f64 = 0.6;
+    const LP: f64 = 0.4;
+    const MA: f64 = 0.5;
+    const GAMMA: f64 = 0.1;
+    const GAMMA_A: f64 = 25.0;
+    const KA: f64 = 12.5;
+    const KI: f64 = 3.0;
+    const KP: f64 = 10.0;
+
+    impl Hybrid {
+        /// `(A, B, gc, gp)`: inertia and gravity coefficients of Eq. (24).
+        fn coeffs() -> (f64, f64, f64, f64) {
+            let a = LC.powi(3) / 3.0;
+            let b = LP.powi(3) / 3.0 + LC * LP;
+            (a, b, LC * LC / 2.0, LP * LC + LP * LP / 2.0)
+        }
+        /// `Ma ∂θp'''/∂y` from Eq. (25), excluding the `θc''` term.
+        fn actuator_row() -> [f64; 5] {
+            [
+                KA * KI,
+                KA * KP + GAMMA_A * KI,
+                -KA * KI,
+                -(KA * (1.0 + KP) + GAMMA_A * KI),
+                -GAMMA_A * (1.0 + KP),
+            ]
+        }
+    }
+
+    impl System for Hybrid {
+        fn dim(&self) -> usize {
+            5
+        }
+        fn rhs(&self, t: f64, y: &[f64], d: &mut [f64]) {
+            let (a, b, gc, gp) = Self::coeffs();
+            let acc_c = (self.mu_bar * t.cos()
+                - b * y[4]
+                - GAMMA * y[1]
+                - gc * y[0].sin()
+                - gp * y[2].sin())
+                / a;
+            let row = Self::actuator_row();
+            d[0] = y[1];
+            d[1] = acc_c;
+            d[2] = y[3];
+            d[3] = y[4];
+            d[4] = (GAMMA_A * KP * acc_c + row.iter().zip(y).map(|(r, x)| r * x).sum::<f64>()) / MA;
+        }
+        fn jacobian(&self, _t: f64, y: &[f64], j: &mut [f64]) {
+            let (a, b, gc, gp) = Self::coeffs();
+            j.iter_mut().for_each(|x| *x = 0.0);
+            j[1] = 1.0;
+            j[2 * 5 + 3] = 1.0;
+            j[3 * 5 + 4] = 1.0;
+            let r1 = [
+                -gc * y[0].cos() / a,
+                -GAMMA / a,
+                -gp * y[2].cos() / a,
+                0.0,
+                -b / a,
+            ];
+            let row = Self::actuator_row();
+            for i in 0..5 {
+                j[5 + i] = r1[i];
+                j[20 + i] = (GAMMA_A * KP * r1[i] + row[i]) / MA;
+            }
+        }
+        fn time_derivative(&self, t: f64, _y: &[f64], d: &mut [f64]) {
+            let (a, ..) = Self::coeffs();
+            d.iter_mut().for_each(|x| *x = 0.0);
+            d[1] = -self.mu_bar * t.sin() / a;
+            d[4] = GAMMA_A * KP * d[1] / MA;
+        }
+        fn jacobian_directional(&self, _t: f64, y: &[f64], v: &[f64], dj: &mut [f64]) {
+            let (a, _, gc, gp) = Self::coeffs();
+            dj.iter_mut().for_each(|x| *x = 0.0);
+            dj[5] = gc * y[0].sin() * v[0] / a;
+            dj[7] = gp * y[2].sin() * v[2] / a;
+            dj[20] = GAMMA_A * KP * dj[5] / MA;
+            dj[22] = GAMMA_A * KP * dj[7] / MA;
+        }
+        fn jacobian_time_derivative(&self, _t: f64, _y: &[f64], dj: &mut [f64]) {
+            dj.iter_mut().for_each(|x| *x = 0.0);
+        }
+        fn state_names(&self) -> Vec<String> {
+            ["thc", "dthc", "thp", "dthp", "ddthp"]
+                .map(String::from)
+                .to_vec()
+        }
+    }
+
+    #[test]
+    fn hybrid_local_model_derivatives_and_trace() {
+        use crate::system::checks;
+        let sys = Hybrid { mu_bar: 1.2 };
+        let y = [0.3, -0.7, 0.25, 0.4, -1.1];
+        assert!(checks::jacobian_fd_error(&sys, 0.7, &y) < 1e-6);
+        let v = [0.2, -0.1, 0.5, 0.3, 0.9];
+        assert!(checks::second_derivative_fd_error(&sys, 0.7, &y, &v) < 1e-5);
+        let mut j = [0.0; 25];
+        sys.jacobian(0.0, &y, &mut j);
+        let trace: f64 = (0..5).map(|i| j[i * 6]).sum();
+        assert!((trace + 2366.2037).abs() < 1e-3, "trace {trace}");
+    }
+
+    #[test]
+    fn hybrid_pendulum_steps_are_set_by_accuracy() {
+        // τ = 1000 at the paper's tolerance; DP5 needs ≈ 900 000 steps for this
+        // (stability bound |hλ| ≲ 3.3 with λ ≈ −2365). Measured: 40 490 accepted
+        // + 1 268 rejected; the step is set by the (order-reduced) local error
+        // of the stiff component θp'', which carries > 99.9 % of the error norm.
+        let sys = Hybrid { mu_bar: 1.2 };
+        let mut st = Rodas5P::new(sys, 0.0, &[0.0; 5], &[], opts(1e-7)).unwrap();
+        run(&mut st, 1000.0);
+        let s = st.stats();
+        eprintln!("hybrid τ=1000 tol 1e-7: {s:?}");
+        assert!(s.accepted + s.rejected < 45_000, "{s:?}");
+    }
+
+    /// Minimal Dormand–Prince 5(4) with the shared controller, only as a
+    /// yardstick for the measurement below (the real one is `explicit_rk`).
+    fn dp5_yardstick<S: System>(sys: &S, y0: &[f64], t_end: f64, tol: f64) -> (Vec<f64>, u64) {
+        const C: [f64; 7] = [0.0, 0.2, 0.3, 0.8, 8.0 / 9.0, 1.0, 1.0];
+        const A: [[f64; 6]; 7] = [
+            [0.0; 6],
+            [0.2, 0.0, 0.0, 0.0, 0.0, 0.0],
+            [3.0 / 40.0, 9.0 / 40.0, 0.0, 0.0, 0.0, 0.0],
+            [44.0 / 45.0, -56.0 / 15.0, 32.0 / 9.0, 0.0, 0.0, 0.0],
+            [
+                19372.0 / 6561.0,
+                -25360.0 / 2187.0,
+                64448.0 / 6561.0,
+                -212.0 / 729.0,
+                0.0,
+                0.0,
+            ],
+            [
+                9017.0 / 3168.0,
+                -355.0 / 33.0,
+                46732.0 / 5247.0,
+                49.0 / 176.0,
+                -5103.0 / 18656.0,
+                0.0,
+            ],
+            [
+                35.0 / 384.0,
+                0.0,
+                500.0 / 1113.0,
+                125.0 / 192.0,
+                -2187.0 / 6784.0,
+                11.0 / 84.0,
+            ],
+        ];
+        const E: [f64; 7] = [
+            71.0 / 57600.0,
+            0.0,
+            -71.0 / 16695.0,
+            71.0 / 1920.0,
+            -17253.0 / 339200.0,
+            22.0 / 525.0,
+            -1.0 / 40.0,
+        ];
+        let n = y0.len();
+        let tols = Tolerances {
+            rtol: tol,
+            atol: tol,
+        };
+        let (mut t, mut y) = (0.0, y0.to_vec());
+        let mut k = vec![vec![0.0; n]; 7];
+        let (mut ys, mut yn, mut err) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+        sys.rhs(t, &y, &mut k[0]);
+        let mut h = 1e-4;
+        let mut ctl = PiController::new(4, PI_BETA);
+        let mut steps = 0;
+        while t < t_end {
+            let last = t + 1.01 * h >= t_end;
+            if last {
+                h = t_end - t;
+            }
+            for s in 1..7 {
+                for i in 0..n {
+                    ys[i] = y[i] + h * (0..s).map(|j| A[s][j] * k[j][i]).sum::<f64>();
+                }
+                let (head, tail) = k.split_at_mut(s);
+                let _ = head;
+                sys.rhs(t + C[s] * h, &ys, &mut tail[0]);
+            }
+            yn.copy_from_slice(&ys);
+            for i in 0..n {
+                err[i] = h * (0..7).map(|j| E[j] * k[j][i]).sum::<f64>();
+            }
+            steps += 1;
+            let d = ctl.decide(h, control::error_norm(&err, &y, &yn, tols, n));
+            if d.accept {
+                t = if last { t_end } else { t + h };
+                y.copy_from_slice(&yn);
+                k.swap(0, 6);
+            }
+            h = d.h_next;
+        }
+        (y, steps)
+    }
+
+    /// Work and accuracy on the paper's system against a DP5 yardstick:
+    /// `cargo test --release --lib hybrid_measurements -- --ignored --nocapture`.
+    #[test]
+    #[ignore = "measurement, prints numbers"]
+    fn hybrid_measurements() {
+        use crate::linalg::qr_mgs_in_place;
+        use std::time::Instant;
+        let sys = Hybrid { mu_bar: 1.2 };
+        let t_end = 1e4;
+
+        let start = Instant::now();
+        let mut st = Rodas5P::new(&sys, 0.0, &[0.0; 5], &[], opts(1e-7)).unwrap();
+        run(&mut st, t_end);
+        let secs = start.elapsed().as_secs_f64();
+        eprintln!("Rodas5P τ = 1e4, k = 0: {secs:.3} s, {:?}", st.stats());
+
+        let start = Instant::now();
+        let (_, dp_steps) = dp5_yardstick(&sys, &[0.0; 5], t_end, 1e-7);
+        let secs = start.elapsed().as_secs_f64();
+        eprintln!("DP5 yardstick τ = 1e4: {secs:.3} s, {dp_steps} steps (incl. rejected)");
+
+        // Full tangent (k = 5), re-orthonormalised every τ = 1: Lyapunov spectrum.
+        // Over τ = 1 the fastest direction contracts by e^{−2365}, far below the
+        // rounding leak (~1e-16) from the other columns, so λ5 comes out ≈ ln(1e-16);
+        // λ1..λ4 are fine and λ5 follows from the trace identity.
+        let mut eye = vec![0.0; 25];
+        for c in 0..5 {
+            eye[c * 5 + c] = 1.0;
+        }
+        let start = Instant::now();
+        let mut st = Rodas5P::new(&sys, 0.0, &[0.0; 5], &eye, opts(1e-7)).unwrap();
+        let (mut q, mut r, mut sum_log) = (vec![0.0; 25], [0.0; 5], [0.0; 5]);
+        for p in 1..=t_end as usize {
+            run(&mut st, p as f64);
+            q.copy_from_slice(st.tangent());
+            assert!(qr_mgs_in_place(5, 5, &mut q, &mut r));
+            for c in 0..5 {
+                sum_log[c] += r[c].ln();
+            }
+            st.set_tangent(&q);
+        }
+        let secs = start.elapsed().as_secs_f64();
+        let lyap = sum_log.map(|s| s / t_end);
+        eprintln!(
+            "Rodas5P τ = 1e4, k = 5 (QR every 1): {secs:.3} s, {:?}\n  exponents {lyap:?}, sum {:.4} (trace −2366.2037)",
+            st.stats(),
+            lyap.iter().sum::<f64>()
+        );
+        eprintln!(
+            "  λ5 from the trace identity: {:.4}",
+            -2366.2037 - lyap[..4].iter().sum::<f64>()
+        );
+
+        // Accuracy against work at τ = 50: periodic (μ̄ = 0.7) and chaotic
+        // (μ̄ = 1.2, where local errors are amplified by up to e^{λ1 τ} ≈ 1e5).
+        for mu_bar in [0.7, 1.2] {
+            let sys = Hybrid { mu_bar };
+            let t_acc = 50.0;
+            let rodas = |tol: f64| {
+                let mut st = Rodas5P::new(&sys, 0.0, &[0.0; 5], &[], opts(tol)).unwrap();
+                let start = Instant::now();
+                run(&mut st, t_acc);
+                let secs = start.elapsed().as_secs_f64();
+                (
+                    st.state().to_vec(),
+                    st.stats().accepted + st.stats().rejected,
+                    secs,
+                )
+            };
+            let dp5 = |tol: f64| {
+                let start = Instant::now();
+                let (y, steps) = dp5_yardstick(&sys, &[0.0; 5], t_acc, tol);
+                (y, steps, start.elapsed().as_secs_f64())
+            };
+            let (reference, ..) = rodas(1e-13);
+            let (dp_ref, ..) = dp5(1e-13);
+            eprintln!(
+                "μ̄ = {mu_bar}: references (Rodas5P, DP5 at 1e-13) differ by {:.1e}",
+                max_abs_diff(&reference, &dp_ref)
+            );
+            for tol in [1e-5, 1e-6, 1e-7, 1e-8, 1e-9, 1e-10] {
+                let (y, steps, secs) = rodas(tol);
+                let (yd, dsteps, dsecs) = dp5(tol);
+                eprintln!(
+                    "  tol {tol:e}: Rodas5P error {:.1e}, {steps} steps, {:.1} ms | DP5 error {:.1e}, {dsteps} steps, {:.1} ms",
+                    max_abs_diff(&y, &reference),
+                    1e3 * secs,
+                    max_abs_diff(&yd, &reference),
+                    1e3 * dsecs
+                );
+            }
+        }
+    }
 }
