@@ -16,6 +16,7 @@ pub mod driver;
 pub mod events;
 pub mod explicit_rk;
 pub mod rosenbrock;
+pub mod rosenbrock_tableau;
 pub mod tableau;
 
 use crate::error::IntegrationError;
