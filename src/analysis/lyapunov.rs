@@ -389,11 +389,7 @@ fn discrete_qr<S: System>(
     let n = system.dim();
     let dt = settings.renormalisation_interval;
     let mut jac = vec![0.0; n * n];
-    let liouville = match settings.last_exponent {
-        LastExponent::Tangent => false,
-        LastExponent::Liouville => n > 1,
-        LastExponent::Auto => n > 1 && trace_at(system, t0, y0, &mut jac).abs() * dt > 20.0,
-    };
+    let liouville = uses_liouville(system, t0, y0, settings);
     let k = if liouville { n - 1 } else { n };
     let options = StepperOptions {
         tolerances: settings.tolerances,
@@ -507,16 +503,23 @@ fn finish<S: System>(
     })
 }
 
-/// The continuous-QR system: state `z = (y, Q, ρ)` with `Q` an `n × n`
-/// column-major frame and `ρ` the log-diagonal of `R`.
+/// The continuous-QR system: state `z = (y, Q, ρ)` with `Q` an `n × k`
+/// column-major frame and `ρ` the log-diagonal of `R` (`k` values).
 ///
-/// `y' = f(τ, y)`, `Q' = J Q − Q (B − A)`, `ρ' = diag B`, `B = QᵀJQ`,
+/// `y' = f(τ, y)`, `Q' = J Q − Q (B − A)`, `ρ' = diag B`, `B = QᵀJQ` (`k × k`),
 /// `A_ij = B_ij (i > j)`, `A_ji = −B_ij`, `A_ii = 0`
 /// (Dieci, Russell & Van Vleck 1997, Eq. 2.7). Its Jacobian is formed by finite
 /// differences (the method is the independent check, not the fast path).
+///
+/// Off the orthonormal manifold the defect `D = QᵀQ − I` obeys
+/// `D' = −WᵀD − DW` with `W = B − A`, so `D_ii` grows like `e^{−2 B_ii τ}`: for the
+/// hybrid's fast direction (`B_nn ≈ −2366`) that is `e^{4732 τ}` and the frame
+/// explodes between projections. The stiff column is therefore closed with
+/// Liouville's formula here too (same rule as the discrete method).
 struct ContinuousQr<'a, S: System> {
     system: &'a S,
     n: usize,
+    k: usize,
 }
 
 impl<S: System> ContinuousQr<'_, S> {
@@ -529,53 +532,51 @@ impl<S: System> ContinuousQr<'_, S> {
         jq: &mut [f64],
         b: &mut [f64],
     ) {
-        let n = self.n;
+        let (n, k) = (self.n, self.k);
         let (y, rest) = z.split_at(n);
-        let q = &rest[..n * n];
+        let q = &rest[..n * k];
         self.system.rhs(tau, y, &mut dz[..n]);
         self.system.jacobian(tau, y, jac);
         // JQ, column c: J q_c.
-        for c in 0..n {
+        for c in 0..k {
             for i in 0..n {
                 jq[c * n + i] = (0..n).map(|l| jac[i * n + l] * q[c * n + l]).sum();
             }
         }
         // B = Qᵀ (JQ): B[i][c] = q_i · (J q_c).
-        for i in 0..n {
-            for c in 0..n {
-                b[i * n + c] = (0..n).map(|l| q[i * n + l] * jq[c * n + l]).sum();
+        for i in 0..k {
+            for c in 0..k {
+                b[i * k + c] = (0..n).map(|l| q[i * n + l] * jq[c * n + l]).sum();
             }
         }
         // W = B − A: upper triangle of B plus the transposed lower part; column c of Q W.
-        let (dq, drho) = dz[n..].split_at_mut(n * n);
-        for c in 0..n {
+        let (dq, drho) = dz[n..].split_at_mut(n * k);
+        for c in 0..k {
             for i in 0..n {
                 let mut s = jq[c * n + i];
-                for p in 0..n {
+                for p in 0..=c {
                     let w = if p < c {
-                        b[p * n + c] + b[c * n + p]
-                    } else if p == c {
-                        b[c * n + c]
+                        b[p * k + c] + b[c * k + p]
                     } else {
-                        0.0
+                        b[c * k + c]
                     };
                     s -= q[p * n + i] * w;
                 }
                 dq[c * n + i] = s;
             }
-            drho[c] = b[c * n + c];
+            drho[c] = b[c * k + c];
         }
     }
 }
 
 impl<S: System> System for ContinuousQr<'_, S> {
     fn dim(&self) -> usize {
-        self.n + self.n * self.n + self.n
+        self.n + self.n * self.k + self.k
     }
 
     fn rhs(&self, tau: f64, z: &[f64], dz: &mut [f64]) {
-        let n = self.n;
-        let (mut jac, mut jq, mut b) = (vec![0.0; n * n], vec![0.0; n * n], vec![0.0; n * n]);
+        let (n, k) = (self.n, self.k);
+        let (mut jac, mut jq, mut b) = (vec![0.0; n * n], vec![0.0; n * k], vec![0.0; k * k]);
         self.frame_rhs(tau, z, dz, &mut jac, &mut jq, &mut b);
     }
 
@@ -583,15 +584,15 @@ impl<S: System> System for ContinuousQr<'_, S> {
         let m = self.dim();
         let (mut fp, mut fm) = (vec![0.0; m], vec![0.0; m]);
         let mut zp = z.to_vec();
-        for k in 0..m {
-            let h = 1e-7 * (1.0 + z[k].abs());
-            zp[k] = z[k] + h;
+        for c in 0..m {
+            let h = 1e-7 * (1.0 + z[c].abs());
+            zp[c] = z[c] + h;
             self.rhs(tau, &zp, &mut fp);
-            zp[k] = z[k] - h;
+            zp[c] = z[c] - h;
             self.rhs(tau, &zp, &mut fm);
-            zp[k] = z[k];
+            zp[c] = z[c];
             for i in 0..m {
-                jac[i * m + k] = (fp[i] - fm[i]) / (2.0 * h);
+                jac[i * m + c] = (fp[i] - fm[i]) / (2.0 * h);
             }
         }
     }
@@ -605,6 +606,20 @@ impl<S: System> System for ContinuousQr<'_, S> {
     }
 }
 
+fn uses_liouville<S: System>(system: &S, t0: f64, y0: &[f64], settings: &LyapunovSettings) -> bool {
+    let n = system.dim();
+    let mut jac = vec![0.0; n * n];
+    match settings.last_exponent {
+        LastExponent::Tangent => false,
+        LastExponent::Liouville => n > 1,
+        LastExponent::Auto => {
+            n > 1
+                && trace_at(system, t0, y0, &mut jac).abs() * settings.renormalisation_interval
+                    > 20.0
+        }
+    }
+}
+
 fn continuous_qr<S: System>(
     system: &S,
     t0: f64,
@@ -614,12 +629,12 @@ fn continuous_qr<S: System>(
 ) -> Result<LyapunovSpectrum> {
     let n = system.dim();
     let dt = settings.renormalisation_interval;
-    let cq = ContinuousQr { system, n };
+    let liouville = uses_liouville(system, t0, y0, settings);
+    let k = if liouville { n - 1 } else { n };
+    let cq = ContinuousQr { system, n, k };
     let mut z0 = y0.to_vec();
-    z0.extend(identity_columns(n, n));
-    z0.extend(vec![0.0; n]);
-    // Only the state and frame are error-controlled through the tolerances; ρ grows
-    // linearly and is controlled relatively like every other component.
+    z0.extend(identity_columns(n, k));
+    z0.extend(vec![0.0; k]);
     let options = StepperOptions {
         tolerances: settings.tolerances,
         ..StepperOptions::default()
@@ -631,13 +646,14 @@ fn continuous_qr<S: System>(
     let mut z = vec![0.0; m];
     let mut scratch = vec![0.0; m];
     let mut jac = vec![0.0; n * n];
-    let mut r = vec![0.0; n];
+    let mut r = vec![0.0; k];
     let mut logs = vec![0.0; n];
     let transient_intervals = (settings.transient / dt).ceil() as usize;
     let mut acc = Accumulator::new(n, settings);
     let total = transient_intervals + acc.total_intervals;
     let t_start = t0 + transient_intervals as f64 * dt;
     let mut trace_integral = 0.0;
+    let rho = n + n * k;
     for j in 1..=total {
         let target = if j <= transient_intervals {
             t0 + j as f64 * dt
@@ -666,12 +682,15 @@ fn continuous_qr<S: System>(
         }
         z.copy_from_slice(stepper.state());
         // Project the frame back onto orthonormality; its R (≈ I) corrects ρ.
-        if !qr_mgs_in_place(n, n, &mut z[n..n + n * n], &mut r) {
+        if !qr_mgs_in_place(n, k, &mut z[n..rho], &mut r) {
             return Err(degenerate(target));
         }
-        for c in 0..n {
-            logs[c] = z[n + n * n + c] + r[c].ln();
-            z[n + n * n + c] = 0.0;
+        for c in 0..k {
+            logs[c] = z[rho + c] + r[c].ln();
+            z[rho + c] = 0.0;
+        }
+        if liouville {
+            logs[n - 1] = tr - logs[..n - 1].iter().sum::<f64>();
         }
         // Restart from the projected frame with ρ reset, starting with the mean step
         // of the last interval (the controller adapts from there).
@@ -701,7 +720,7 @@ fn continuous_qr<S: System>(
         stepper.as_ref(),
         &acc,
         trace_integral,
-        false,
+        liouville,
     )?;
     result.final_state.truncate(n);
     work += stepper.stats();
@@ -848,8 +867,30 @@ mod tests {
         assert!((discrete.exponents.iter().sum::<f64>() - trace).abs() < 1e-6 * trace.abs());
         let fast = *discrete.exponents.last().unwrap();
         assert!(fast < -2300.0 && fast > -2400.0, "{:?}", discrete.exponents);
-        // Independent check: continuous QR never subtracts, so it resolves the
-        // fast direction directly.
+        // Independent check of the fast exponent: all five tangent columns with a
+        // Δτ short enough (e^{−2366·0.005} ≈ 7e-6 ≫ ε) for R_nn to be resolved
+        // directly, no Liouville closure.
+        // DP5 at the paper's tolerance runs near its stability boundary (|hλ| ≈ 3), where
+        // its damping differs from e^{hλ}; tight tolerances make the fast mode accurate.
+        let fine = LyapunovSettings {
+            solver: Solver::Dp5,
+            renormalisation_interval: 0.005,
+            last_exponent: LastExponent::Tangent,
+            tolerances: Tolerances {
+                rtol: 1e-10,
+                atol: 1e-13,
+            },
+            ..base
+        };
+        let direct = lyapunov_spectrum(&sys, 0.0, &y0, &fine).unwrap();
+        assert!(!direct.liouville_closure);
+        let direct_fast = *direct.exponents.last().unwrap();
+        assert!(
+            (fast - direct_fast).abs() < 1e-4 * direct_fast.abs(),
+            "Liouville {fast} vs direct {direct_fast}"
+        );
+        assert!((direct.exponents.iter().sum::<f64>() - trace).abs() < 1e-6 * trace.abs());
+        // Continuous QR (DP5) agrees on the whole spectrum.
         let cont = lyapunov_spectrum(
             &sys,
             0.0,
@@ -861,18 +902,15 @@ mod tests {
             },
         )
         .unwrap();
-        assert!(
-            (cont.exponents.iter().sum::<f64>() - trace).abs() < 1e-4 * trace.abs(),
-            "{:?}",
-            cont.exponents
-        );
-        for (a, b) in discrete.exponents.iter().zip(&cont.exponents) {
-            assert!(
-                (a - b).abs() < 2e-3 * (1.0 + b.abs()),
-                "discrete {:?} vs continuous {:?}",
-                discrete.exponents,
-                cont.exponents
-            );
+        for (spectrum, name) in [(&direct, "direct"), (&cont, "continuous")] {
+            for (a, b) in discrete.exponents.iter().zip(&spectrum.exponents) {
+                assert!(
+                    (a - b).abs() < 2e-3 * (1.0 + b.abs()),
+                    "discrete {:?} vs {name} {:?}",
+                    discrete.exponents,
+                    spectrum.exponents
+                );
+            }
         }
     }
 
