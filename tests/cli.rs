@@ -179,3 +179,73 @@ fn closed_pipe_is_not_an_error() {
         .unwrap();
     assert!(status.success(), "{err}");
 }
+
+/// `compare --json` at a shortened horizon (τ to `t_end`, transient 400).
+fn compare_json(t_end: &str, args: &[&str]) -> serde_json::Value {
+    let mut all = vec!["compare", "--json", "--t-end", t_end, "--transient", "400"];
+    all.extend_from_slice(args);
+    let o = hybridsim(&all);
+    assert!(o.status.success(), "{}", stderr(&o));
+    serde_json::from_slice(&o.stdout).unwrap()
+}
+
+#[test]
+fn compare_classifies_the_papers_periodic_and_chaotic_cases() {
+    // μ̄ = 0.7: both periodic (paper Section 4.1); the reference's periodic orbit has
+    // complex Floquet multipliers, so both its state exponents are −3γ/2 = −0.15.
+    let v = compare_json("2500", &["--mu-bar", "0.7"]);
+    assert_eq!(v["case"], "periodic-periodic");
+    for sys in ["reference", "hybrid"] {
+        assert_eq!(v[sys]["classification"], "periodic", "{sys}");
+        assert_eq!(v[sys]["period"], 1, "{sys}");
+        assert!(v[sys]["correlation_exponent"].is_null());
+    }
+    let ex = v["reference"]["exponents"].as_array().unwrap();
+    for e in ex {
+        assert!((e.as_f64().unwrap() + 0.15).abs() < 0.005, "{ex:?}");
+    }
+    assert_eq!(v["hybrid"]["exponents"].as_array().unwrap().len(), 5);
+    assert!(
+        v["errors"]["e2"].as_f64().unwrap() > 0.0 && v["errors"]["e2h"].as_f64().unwrap() > 0.0
+    );
+    // μ̄ = 1.2: both chaotic (Section 4.2), with every chaos metric present (ν needs
+    // ~900 section points for a decade of scaling, hence the longer run).
+    let v = compare_json("6000", &["--mu-bar", "1.2"]);
+    assert_eq!(v["case"], "chaotic-chaotic");
+    for sys in ["reference", "hybrid"] {
+        assert_eq!(v[sys]["classification"], "chaotic");
+        let l1 = v[sys]["exponents"][0].as_f64().unwrap();
+        let se = v[sys]["exponents_stderr"][0].as_f64().unwrap();
+        assert!(l1 > 5.0 * se && l1 > 0.1, "{sys}: {l1} ± {se}");
+        let d = v[sys]["lyapunov_dimension"].as_f64().unwrap();
+        assert!(d > 2.0 && d < 3.0, "{sys}: d_L = {d}");
+        let nu = v[sys]["correlation_exponent"].as_f64().unwrap();
+        assert!(nu > 1.0 && nu < 2.0, "{sys}: nu = {nu}");
+    }
+    for key in [
+        "lambda1",
+        "lyapunov_dimension",
+        "correlation_exponent",
+        "e2",
+        "e2h",
+    ] {
+        assert!(v["errors"][key].as_f64().unwrap().is_finite(), "{key}");
+    }
+    // The sum rule: the hybrid's exponents add up to its constant Jacobian trace.
+    let sum: f64 = v["hybrid"]["exponents"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|e| e.as_f64().unwrap())
+        .sum();
+    assert!((sum + 2366.2037).abs() < 1e-3, "{sum}");
+}
+
+#[test]
+fn compare_finds_the_hybrid_chaotic_where_the_reference_is_periodic() {
+    // Paper Section 4.4: at μ̄ = 3.0, Ki = 3 the reference is periodic, the hybrid chaotic.
+    let v = compare_json("2500", &["--mu-bar", "3.0"]);
+    assert_eq!(v["reference"]["classification"], "periodic");
+    assert_eq!(v["hybrid"]["classification"], "chaotic");
+    assert_eq!(v["case"], "mixed");
+}

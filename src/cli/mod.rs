@@ -2,6 +2,8 @@
 //! then validated library settings — and thin glue to the library.
 
 mod args;
+mod compare;
+mod progress;
 mod simulate;
 
 use anyhow::Result;
@@ -19,6 +21,8 @@ pub struct Cli {
 enum Command {
     /// Integrate the reference and/or hybrid pendulum and write the time series.
     Simulate(simulate::SimulateArgs),
+    /// Compare reference and hybrid: Lyapunov spectra, dimension, correlation exponents, L2 errors, case.
+    Compare(compare::CompareArgs),
 }
 
 /// Exit code for bad input (as clap uses for bad flags).
@@ -33,6 +37,7 @@ pub const EXIT_FAILURE: u8 = 1;
 pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Simulate(a) => simulate::run(a),
+        Command::Compare(a) => compare::run(a),
     }
 }
 

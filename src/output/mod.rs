@@ -1,5 +1,6 @@
 //! Output: tables, plots, report. Files are written atomically.
 
+pub mod summary;
 pub mod table;
 
 use std::io::Write;

@@ -126,7 +126,8 @@ pub struct SystemReport {
     pub lyapunov_dimension: f64,
     /// Its first-order standard error.
     pub lyapunov_dimension_stderr: f64,
-    /// Correlation exponent ν of the section's (θ, θ′) projection (Eq. 30), if a scaling region exists.
+    /// Correlation exponent ν of the section's (θ, θ′) projection (Eq. 30), if a
+    /// scaling region exists and the orbit is not periodic (a periodic section is a finite set).
     pub correlation_exponent: Option<f64>,
     /// Its uncertainty (half-width).
     pub correlation_exponent_uncertainty: Option<f64>,
@@ -278,15 +279,23 @@ pub fn analyse_system<S: System>(
     let dimension =
         lyapunov_dimension_with_errors(&lyap.extended_exponents, &extended_stderr(&lyap))?;
     let (classification_name, period) = regime_name(classification.regime);
+    // A periodic orbit's section is a finite set: whatever slope its C(r) shows at
+    // radii below the repetition tolerance is integration noise, not a dimension.
+    let periodic = period.is_some();
+    let nu = |c: &CorrelationExponent| if periodic { None } else { c.value() };
     Ok(SystemReport {
         exponents: lyap.exponents.clone(),
         exponents_stderr: lyap.exponents_stderr.clone(),
         extended_exponents: lyap.extended_exponents.clone(),
         lyapunov_dimension: dimension.value,
         lyapunov_dimension_stderr: dimension.stderr.unwrap_or(0.0),
-        correlation_exponent: correlation.value(),
-        correlation_exponent_uncertainty: correlation.fit().map(|f| f.uncertainty),
-        correlation_exponent_full_state: correlation_full.value(),
+        correlation_exponent: nu(&correlation),
+        correlation_exponent_uncertainty: if periodic {
+            None
+        } else {
+            correlation.fit().map(|f| f.uncertainty)
+        },
+        correlation_exponent_full_state: nu(&correlation_full),
         classification: classification_name,
         period,
         rotation: rotation_detail.mean_angular_velocity,

@@ -1,0 +1,85 @@
+//! `hybridsim compare`.
+
+use super::args::{InitialArgs, ModelArgs, SolverArgs};
+use super::progress::Progress;
+use anyhow::{Context, Result};
+use clap::Args;
+use hybridsim::output::summary::comparison_table;
+use hybridsim::study::compare::{compare, CompareSettings};
+use std::io::Write;
+use std::path::PathBuf;
+
+/// Flags of `compare`.
+#[derive(Debug, Args)]
+pub struct CompareArgs {
+    #[command(flatten)]
+    model: ModelArgs,
+    #[command(flatten)]
+    solver: SolverArgs,
+    #[command(flatten)]
+    initial: InitialArgs,
+    /// End of the run τ_end (paper: 10000); exponents accumulate over τ_end − transient.
+    #[arg(long, default_value_t = 10_000.0, allow_hyphen_values = true)]
+    t_end: f64,
+    /// Transient discarded before measuring.
+    #[arg(long, default_value_t = 500.0, allow_hyphen_values = true)]
+    transient: f64,
+    /// Re-orthonormalisation interval Δτ of the QR method.
+    #[arg(
+        long,
+        visible_alias = "renormalisation-interval",
+        default_value_t = 1.0,
+        allow_hyphen_values = true
+    )]
+    delta_tau: f64,
+    /// Blocks for the exponents' standard errors.
+    #[arg(long, default_value_t = 20)]
+    blocks: usize,
+    /// Time at which the L2 errors E2 and E2h are reported (paper: 1000).
+    #[arg(long, default_value_t = 1000.0, allow_hyphen_values = true)]
+    l2_time: f64,
+    /// Print one JSON object instead of the table.
+    #[arg(long)]
+    json: bool,
+    /// Write the output to a file (atomically) instead of standard output.
+    #[arg(long, value_name = "FILE")]
+    out: Option<PathBuf>,
+}
+
+pub fn run(a: CompareArgs) -> Result<()> {
+    let parameters = a.model.parameters()?;
+    let settings = CompareSettings {
+        solver: a.solver.solver(),
+        tolerances: a.solver.tolerances(),
+        initial: a.initial.initial_state(),
+        transient: a.transient,
+        t_end: a.t_end,
+        renormalisation_interval: a.delta_tau,
+        blocks: a.blocks,
+        l2_time: a.l2_time,
+        ..CompareSettings::default()
+    };
+    hybridsim::study::simulate::validate_tolerances(settings.tolerances)?;
+    settings.validate()?;
+    let progress = Progress::new(&["reference", "hybrid"]);
+    let result = compare(&parameters, &settings, &|stage, f| progress.set(stage, f));
+    progress.finish();
+    let result = result?;
+    let text = if a.json {
+        let mut s = serde_json::to_string_pretty(&result)?;
+        s.push('\n');
+        s
+    } else {
+        comparison_table(&result)
+    };
+    match a.out {
+        Some(path) => hybridsim::output::write_atomically(&path, text.as_bytes())
+            .with_context(|| format!("cannot write {}", path.display()))?,
+        None => {
+            let mut out = std::io::stdout().lock();
+            out.write_all(text.as_bytes())?;
+            out.flush()?;
+        }
+    }
+    Ok(())
+}

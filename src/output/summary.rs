@@ -1,0 +1,123 @@
+//! Human-readable summaries of results (plain text tables).
+
+use crate::study::compare::{Comparison, SystemReport};
+use std::fmt::Write;
+
+fn opt(v: Option<f64>, digits: usize) -> String {
+    v.map_or_else(|| "–".to_string(), |x| format!("{x:.digits$}"))
+}
+
+fn with_err(v: f64, e: f64) -> String {
+    if e.is_finite() && e > 0.0 {
+        format!("{v:.4} ± {e:.4}")
+    } else {
+        format!("{v:.4}")
+    }
+}
+
+fn column(r: &SystemReport) -> Vec<String> {
+    let mut rows = vec![
+        r.classification.to_string() + &r.period.map_or(String::new(), |n| format!(" (n = {n})")),
+    ];
+    for (e, s) in r.exponents.iter().zip(&r.exponents_stderr) {
+        rows.push(with_err(*e, *s));
+    }
+    rows
+}
+
+/// A comparison as a readable table: both systems side by side, the paper's
+/// error measures, the case and the interface error, and how it was obtained.
+pub fn comparison_table(c: &Comparison) -> String {
+    let p = &c.parameters;
+    let s = &c.settings;
+    let mut out = String::new();
+    let _ = writeln!(
+        out,
+        "hybridsim compare: mu_bar = {}, Omega = {}, gamma = {}, Lc = {}, Ma = {}, gamma_a = {}, Ka = {}, Kp = {}, Ki = {}",
+        p.mu_bar, p.omega, p.gamma, p.l_c, p.m_a, p.gamma_a, p.k_a, p.k_p, p.k_i
+    );
+    let _ = writeln!(
+        out,
+        "  solver {} (rtol {:e}, atol {:e}); tau 0..{} with transient {}; QR every {}; {} blocks; L2 at tau = {}",
+        s.solver, s.tolerances.rtol, s.tolerances.atol, s.t_end, s.transient, s.renormalisation_interval, s.blocks, s.l2_time
+    );
+    let _ = writeln!(
+        out,
+        "  initial state: reference {:?}, hybrid {:?}\n",
+        c.reference.initial_state, c.hybrid.initial_state
+    );
+    let (r, h) = (&c.reference, &c.hybrid);
+    let mut rows: Vec<(String, String, String)> = Vec::new();
+    let (cr, ch) = (column(r), column(h));
+    rows.push(("classification".into(), cr[0].clone(), ch[0].clone()));
+    let n = r.exponents.len().max(h.exponents.len());
+    for i in 0..n {
+        rows.push((
+            format!("lambda_{} (state space)", i + 1),
+            cr.get(i + 1).cloned().unwrap_or_default(),
+            ch.get(i + 1).cloned().unwrap_or_default(),
+        ));
+    }
+    rows.push((
+        "Lyapunov dimension d_L".into(),
+        with_err(r.lyapunov_dimension, r.lyapunov_dimension_stderr),
+        with_err(h.lyapunov_dimension, h.lyapunov_dimension_stderr),
+    ));
+    let nu = |x: &SystemReport| match (x.correlation_exponent, x.correlation_exponent_uncertainty) {
+        (Some(v), Some(e)) => with_err(v, e),
+        (Some(v), None) => format!("{v:.4}"),
+        _ if x.period.is_some() => "– (periodic: finite set)".into(),
+        _ => "– (no scaling region)".into(),
+    };
+    rows.push(("correlation exponent nu".into(), nu(r), nu(h)));
+    rows.push((
+        "nu, full state".into(),
+        opt(r.correlation_exponent_full_state, 4),
+        opt(h.correlation_exponent_full_state, 4),
+    ));
+    rows.push((
+        "mean angular velocity".into(),
+        format!("{:+.4}", r.rotation),
+        format!("{:+.4}", h.rotation),
+    ));
+    rows.push((
+        "section points".into(),
+        r.section_points.to_string(),
+        h.section_points.to_string(),
+    ));
+    let w0 = rows
+        .iter()
+        .map(|r| r.0.chars().count())
+        .max()
+        .unwrap_or(0)
+        .max(10);
+    let w1 = rows
+        .iter()
+        .map(|r| r.1.chars().count())
+        .max()
+        .unwrap_or(0)
+        .max(9);
+    let _ = writeln!(out, "  {:<w0$}   {:<w1$}   {}", "", "reference", "hybrid");
+    for (a, b, c2) in &rows {
+        let _ = writeln!(out, "  {a:<w0$}   {b:<w1$}   {c2}");
+    }
+    let e = &c.errors;
+    let _ = writeln!(
+        out,
+        "\n  errors: err_lambda1 = {:.4}, err_dL = {:.4}, err_nu = {}, E2({}) = {:.4}, E2h({}) = {:.4}",
+        e.lambda1,
+        e.lyapunov_dimension,
+        opt(e.correlation_exponent, 4),
+        s.l2_time,
+        e.e2,
+        s.l2_time,
+        e.e2h
+    );
+    let _ = writeln!(out, "  case: {} — {}", c.case, c.verdict);
+    let _ = writeln!(
+        out,
+        "  interface at Omega = {}: |T(iΩ)| − 1 = {:+.5}, arg T(iΩ) = {:+.5} rad",
+        c.interface_error.omega, c.interface_error.magnitude_error, c.interface_error.phase_error
+    );
+    out
+}
