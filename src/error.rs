@@ -93,6 +93,14 @@ pub enum Error {
         /// Why.
         reason: String,
     },
+    /// A figure, table or report could not be rendered or written.
+    #[error("cannot write {}: {reason}", path.display())]
+    Output {
+        /// The file that was to be written.
+        path: std::path::PathBuf,
+        /// Why.
+        reason: String,
+    },
 }
 
 impl Error {

@@ -1,5 +1,7 @@
 //! Output: tables, plots, report. Files are written atomically.
 
+pub mod plot;
+pub mod report;
 pub mod table;
 
 use std::io::Write;
