@@ -489,6 +489,7 @@ pub fn png_bytes(fig: &Figure) -> Result<Vec<u8>> {
         reason,
     };
     fig.validate().map_err(fail)?;
+    let fig = &raster_text_figure(fig);
     let (w, h) = fig.pixel_size();
     let mut rgb = vec![0u8; w as usize * h as usize * 3];
     {
@@ -500,6 +501,51 @@ pub fn png_bytes(fig: &Figure) -> Result<Vec<u8>> {
         .write_image(&rgb, w, h, image::ColorType::Rgb8)
         .map_err(|e| fail(format!("PNG encoding failed: {e}")))?;
     Ok(png)
+}
+
+/// A copy of the figure with every text prepared by [`raster_text`].
+fn raster_text_figure(fig: &Figure) -> Figure {
+    let mut fig = fig.clone();
+    fig.title = raster_text(&fig.title);
+    for p in &mut fig.panels {
+        for t in [&mut p.title, &mut p.x_label, &mut p.y_label] {
+            *t = raster_text(t);
+        }
+        match &mut p.kind {
+            PanelKind::Xy(series) => {
+                for s in series {
+                    s.label = raster_text(&s.label);
+                }
+            }
+            PanelKind::Grid(g) => {
+                for c in &mut g.categories {
+                    *c = raster_text(c);
+                }
+            }
+        }
+    }
+    fig
+}
+
+/// Move each combining mark (U+0300–U+036F, e.g. the macron of μ̄) in front of
+/// its base character. plotters' glyph rasteriser ignores side bearings and
+/// places every glyph at the pen position, so a zero-advance mark drawn
+/// *before* its base lands over it, whereas in the normal order it lands to
+/// the right. SVG keeps the normal order: viewers shape text properly.
+fn raster_text(s: &str) -> String {
+    let is_mark = |c: char| ('\u{300}'..='\u{36f}').contains(&c);
+    let mut out: Vec<char> = Vec::with_capacity(s.len());
+    let mut base_at = None;
+    for c in s.chars() {
+        match (is_mark(c), base_at) {
+            (true, Some(i)) => out.insert(i, c),
+            _ => {
+                base_at = Some(out.len());
+                out.push(c);
+            }
+        }
+    }
+    out.into_iter().collect()
 }
 
 /// The figure's data as CSV in long format: header `panel,series,x,y`, then
@@ -622,7 +668,10 @@ fn draw_figure<DB: DrawingBackend>(
     let body = if fig.title.is_empty() {
         root.clone()
     } else {
-        root.titled(&fig.title, font(TITLE_PX)).map_err(err)?
+        // The top margin keeps the title's ascenders clear of the edge.
+        root.margin(12, 0, 0, 0)
+            .titled(&fig.title, font(TITLE_PX))
+            .map_err(err)?
     };
     let areas = body.split_evenly((1, fig.panels.len()));
     for (panel, area) in fig.panels.iter().zip(&areas) {
@@ -790,8 +839,8 @@ where
         .y_label_formatter(&|v| tick_label(*v))
         .x_labels(8)
         .y_labels(8)
-        .light_line_style(RGBColor(235, 235, 235))
-        .bold_line_style(RGBColor(205, 205, 205))
+        .light_line_style(RGBColor(244, 244, 244))
+        .bold_line_style(RGBColor(215, 215, 215))
         .axis_style(BLACK.mix(0.8))
         .draw()
         .map_err(err)?;
@@ -951,7 +1000,7 @@ fn draw_grid<DB: DrawingBackend>(
                 .margin(12)
                 .legend_area_size(34)
                 .label_font(font(LEGEND_PX))
-                .background_style(WHITE.mix(0.9))
+                .background_style(WHITE)
                 .border_style(BLACK.mix(0.4))
                 .draw()
                 .map_err(err)?;
@@ -986,7 +1035,7 @@ mod tests {
                 "λ₁",
                 vec![
                     Series::line("reference", reference),
-                    Series::line("hybrid, K_i = 3", hybrid)
+                    Series::line("hybrid, Kᵢ = 3", hybrid)
                         .with_colour(1)
                         .with_style(Style::Dashed),
                     Series::points("empty", Vec::new(), 3).with_colour(2),
@@ -1106,12 +1155,12 @@ mod tests {
     fn line_figure_renders_and_csv_round_trips_finite_values() {
         let dir = tempfile::tempdir().unwrap();
         let fig = line_figure();
-        let files = check_files(&fig, dir.path(), &["μ̄", "λ₁", "reference", "hybrid, K_i = 3"]);
+        let files = check_files(&fig, dir.path(), &["μ̄", "λ₁", "reference", "hybrid, Kᵢ = 3"]);
         let text = std::fs::read_to_string(&files.csv).unwrap();
-        assert!(text.contains("\"hybrid, K_i = 3\""), "label with comma is quoted");
+        assert!(text.contains("\"hybrid, Kᵢ = 3\""), "label with comma is quoted");
         let rows = std::fs::read_to_string(&files.csv)
             .unwrap()
-            .replace("\"hybrid, K_i = 3\"", "hybrid");
+            .replace("\"hybrid, Kᵢ = 3\"", "hybrid");
         std::fs::write(dir.path().join("plain.csv"), rows).unwrap();
         let rows = read_csv(&dir.path().join("plain.csv"));
         let PanelKind::Xy(series) = &fig.panels[0].kind else { unreachable!() };
@@ -1198,6 +1247,13 @@ mod tests {
             }
             assert!(!path.exists());
         }
+    }
+
+    #[test]
+    fn combining_marks_move_before_their_base_for_raster_text() {
+        assert_eq!(raster_text("μ\u{304} = 1.2"), "\u{304}μ = 1.2");
+        assert_eq!(raster_text("\u{304}x"), "\u{304}x");
+        assert_eq!(raster_text("λ₁"), "λ₁");
     }
 
     #[test]
