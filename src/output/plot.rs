@@ -1010,7 +1010,7 @@ fn draw_grid<DB: DrawingBackend>(
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
 
     /// Fig 6-like: λ₁ against μ̄ for two systems, with NaN and ∞ in the data.
