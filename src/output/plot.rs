@@ -269,7 +269,11 @@ impl Panel {
     }
 
     /// A categorical-grid panel spanning the grid's extent.
-    pub fn grid(x_label: impl Into<String>, y_label: impl Into<String>, grid: CategoryGrid) -> Self {
+    pub fn grid(
+        x_label: impl Into<String>,
+        y_label: impl Into<String>,
+        grid: CategoryGrid,
+    ) -> Self {
         Panel {
             kind: PanelKind::Grid(grid),
             ..Panel::xy(x_label, y_label, Vec::new())
@@ -385,7 +389,9 @@ impl Figure {
             for (name, r) in [("x", p.x_range), ("y", p.y_range)] {
                 if let Some((a, b)) = r {
                     if !(a.is_finite() && b.is_finite() && b > a) {
-                        return Err(format!("{name} range ({a}, {b}) is not finite and increasing"));
+                        return Err(format!(
+                            "{name} range ({a}, {b}) is not finite and increasing"
+                        ));
                     }
                 }
             }
@@ -700,9 +706,7 @@ fn draw_panel<DB: DrawingBackend>(
                 (false, false) => draw_xy(area, panel, series, xr, yr, x, y),
                 (true, false) => draw_xy(area, panel, series, xr.log_scale(), yr, x, y),
                 (false, true) => draw_xy(area, panel, series, xr, yr.log_scale(), x, y),
-                (true, true) => {
-                    draw_xy(area, panel, series, xr.log_scale(), yr.log_scale(), x, y)
-                }
+                (true, true) => draw_xy(area, panel, series, xr.log_scale(), yr.log_scale(), x, y),
             }
         }
         PanelKind::Grid(grid) => draw_grid(area, panel, grid),
@@ -808,7 +812,6 @@ fn chart_builder<'a, 'b, DB: DrawingBackend>(
     b
 }
 
-#[allow(clippy::too_many_arguments)] // internal: ranges in both coordinate and plain form
 fn draw_xy<DB, X, Y>(
     area: &DrawingArea<DB, Shift>,
     panel: &Panel,
@@ -965,7 +968,9 @@ fn draw_grid<DB: DrawingBackend>(
     // Cells first, then the mesh on top, so the grid lines stay visible.
     if grid.cells.iter().any(Option::is_none) {
         chart
-            .draw_series(cells_of(None).map(|(i, j)| Rectangle::new(rect(i, j), MISSING_CELL.filled())))
+            .draw_series(
+                cells_of(None).map(|(i, j)| Rectangle::new(rect(i, j), MISSING_CELL.filled())),
+            )
             .map_err(err)?
             .label("not computed")
             .legend(|(x, y)| Rectangle::new([(x, y - 8), (x + 18, y + 8)], MISSING_CELL.filled()));
@@ -1053,7 +1058,8 @@ pub(crate) mod tests {
                     let t = k as f64 * 0.618_033_988_75 * std::f64::consts::TAU + phase;
                     let r = 0.6 + 0.35 * (a * t).sin();
                     (
-                        (r * 2.5 * t.cos()).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI,
+                        (r * 2.5 * t.cos()).rem_euclid(std::f64::consts::TAU)
+                            - std::f64::consts::PI,
                         1.2 * r * t.sin(),
                     )
                 })
@@ -1065,10 +1071,14 @@ pub(crate) mod tests {
             "fig11",
             "Poincaré sections, μ̄ = 1.2",
             vec![
-                Panel::xy("θ", "θ′", vec![Series::points("reference", section(3.0, 0.0), 2)])
-                    .with_title("reference")
-                    .with_x_range(-std::f64::consts::PI, std::f64::consts::PI)
-                    .with_legend(Legend::None),
+                Panel::xy(
+                    "θ",
+                    "θ′",
+                    vec![Series::points("reference", section(3.0, 0.0), 2)],
+                )
+                .with_title("reference")
+                .with_x_range(-std::f64::consts::PI, std::f64::consts::PI)
+                .with_legend(Legend::None),
                 Panel::xy(
                     "θ_c",
                     "θ_c′",
@@ -1095,16 +1105,12 @@ pub(crate) mod tests {
             })
             .collect();
         let grid = CategoryGrid {
-            x_extent: (-3.14, 3.14),
+            x_extent: (-std::f64::consts::PI, std::f64::consts::PI),
             y_extent: (-2.0, 2.0),
             nx,
             ny,
             cells,
-            categories: vec![
-                "rotating +".into(),
-                "rotating −".into(),
-                "chaotic".into(),
-            ],
+            categories: vec!["rotating +".into(), "rotating −".into(), "chaotic".into()],
         };
         Figure::single(
             "basin",
@@ -1118,7 +1124,10 @@ pub(crate) mod tests {
     }
 
     fn variance(img: &image::RgbImage) -> f64 {
-        let v: Vec<f64> = img.pixels().map(|p| p.0.iter().map(|&c| c as f64).sum()).collect();
+        let v: Vec<f64> = img
+            .pixels()
+            .map(|p| p.0.iter().map(|&c| c as f64).sum())
+            .collect();
         let mean = v.iter().sum::<f64>() / v.len() as f64;
         v.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / v.len() as f64
     }
@@ -1146,7 +1155,12 @@ pub(crate) mod tests {
             .map(|l| {
                 let f: Vec<&str> = l.split(',').collect();
                 assert_eq!(f.len(), 4, "{l}");
-                (f[0].into(), f[1].into(), f[2].parse().unwrap(), f[3].parse().unwrap())
+                (
+                    f[0].into(),
+                    f[1].into(),
+                    f[2].parse().unwrap(),
+                    f[3].parse().unwrap(),
+                )
             })
             .collect()
     }
@@ -1155,15 +1169,24 @@ pub(crate) mod tests {
     fn line_figure_renders_and_csv_round_trips_finite_values() {
         let dir = tempfile::tempdir().unwrap();
         let fig = line_figure();
-        let files = check_files(&fig, dir.path(), &["μ̄", "λ₁", "reference", "hybrid, Kᵢ = 3"]);
+        let files = check_files(
+            &fig,
+            dir.path(),
+            &["μ̄", "λ₁", "reference", "hybrid, Kᵢ = 3"],
+        );
         let text = std::fs::read_to_string(&files.csv).unwrap();
-        assert!(text.contains("\"hybrid, Kᵢ = 3\""), "label with comma is quoted");
+        assert!(
+            text.contains("\"hybrid, Kᵢ = 3\""),
+            "label with comma is quoted"
+        );
         let rows = std::fs::read_to_string(&files.csv)
             .unwrap()
             .replace("\"hybrid, Kᵢ = 3\"", "hybrid");
         std::fs::write(dir.path().join("plain.csv"), rows).unwrap();
         let rows = read_csv(&dir.path().join("plain.csv"));
-        let PanelKind::Xy(series) = &fig.panels[0].kind else { unreachable!() };
+        let PanelKind::Xy(series) = &fig.panels[0].kind else {
+            unreachable!()
+        };
         let expected: Vec<(f64, f64)> = series
             .iter()
             .flat_map(|s| s.points.iter().copied())
@@ -1195,7 +1218,9 @@ pub(crate) mod tests {
         let files = check_files(&fig, dir.path(), &["θ(0)", "chaotic", "not computed"]);
         let rows = read_csv(&files.csv);
         assert_eq!(rows.len(), 60 * 40 - 9, "uncomputed cells are not written");
-        let PanelKind::Grid(g) = &fig.panels[0].kind else { unreachable!() };
+        let PanelKind::Grid(g) = &fig.panels[0].kind else {
+            unreachable!()
+        };
         assert!(rows.iter().any(|r| (r.2, r.3) == g.cell_centre(59, 39)));
         // The palette's first colour fills some cells.
         let img = decode(&files.png);
@@ -1205,13 +1230,23 @@ pub(crate) mod tests {
 
     #[test]
     fn log_axes_skip_non_positive_values_and_empty_figures_render() {
-        let pts = vec![(0.0, 1.0), (1.0, 1e-3), (10.0, -1.0), (100.0, 1e-6), (1e3, 1e-8)];
+        let pts = vec![
+            (0.0, 1.0),
+            (1.0, 1e-3),
+            (10.0, -1.0),
+            (100.0, 1e-6),
+            (1e3, 1e-8),
+        ];
         let fig = Figure::single(
             "err",
             "",
-            Panel::xy("τ", "E₂", vec![Series::line("E₂", pts).with_style(Style::LinePoints(4))])
-                .with_log_x()
-                .with_log_y(),
+            Panel::xy(
+                "τ",
+                "E₂",
+                vec![Series::line("E₂", pts).with_style(Style::LinePoints(4))],
+            )
+            .with_log_x()
+            .with_log_y(),
         );
         assert!(png_bytes(&fig).is_ok());
         let empty = Figure::single("empty", "nothing", Panel::xy("x", "y", Vec::new()));
@@ -1220,7 +1255,11 @@ pub(crate) mod tests {
         let only_nan = Figure::single(
             "nan",
             "",
-            Panel::xy("x", "y", vec![Series::line("n", vec![(f64::NAN, f64::NAN)])]),
+            Panel::xy(
+                "x",
+                "y",
+                vec![Series::line("n", vec![(f64::NAN, f64::NAN)])],
+            ),
         );
         assert!(png_bytes(&only_nan).is_ok());
         assert_eq!(csv_string(&only_nan), "panel,series,x,y\n");

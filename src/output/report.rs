@@ -385,7 +385,9 @@ fn html_string(report: &Report, dir: &Path) -> std::result::Result<String, Strin
         "<li><a href=\"#claims\">Claims</a> <span class=\"muted\">({})</span></li>",
         verdict_counts(&report.claims)
     );
-    h.push_str("<li><a href=\"#numbers\">Numbers</a></li>\n<li><a href=\"#figures\">Figures</a>\n<ol>\n");
+    h.push_str(
+        "<li><a href=\"#numbers\">Numbers</a></li>\n<li><a href=\"#figures\">Figures</a>\n<ol>\n",
+    );
     for s in &report.sections {
         let _ = writeln!(
             h,
@@ -504,7 +506,12 @@ fn html_string(report: &Report, dir: &Path) -> std::result::Result<String, Strin
     } else {
         h.push_str("<table>\n<thead><tr><th>Setting</th><th>Value</th></tr></thead>\n<tbody>\n");
         for (k, v) in &report.settings {
-            let _ = writeln!(h, "<tr><td><code>{}</code></td><td>{}</td></tr>", e(k), e(v));
+            let _ = writeln!(
+                h,
+                "<tr><td><code>{}</code></td><td>{}</td></tr>",
+                e(k),
+                e(v)
+            );
         }
         h.push_str("</tbody>\n</table>\n");
     }
@@ -629,12 +636,7 @@ fn markdown_string(report: &Report, dir: &Path) -> std::result::Result<String, S
             md_escape(&s.title)
         );
         for img in shown_images(s) {
-            let _ = writeln!(
-                m,
-                "![{}]({})\n",
-                md_escape(&s.figure_id),
-                url_path(img)
-            );
+            let _ = writeln!(m, "![{}]({})\n", md_escape(&s.figure_id), url_path(img));
         }
         if !s.caption.trim().is_empty() {
             m.push_str("*Paper’s caption.*\n\n");
@@ -676,7 +678,11 @@ mod tests {
     fn sample_report(dir: &Path) -> Report {
         let mut r = Report::new("hybridsim <reproduction> & checks");
         r.summary = "Reference vs hybrid pendulum.\n\nSecond paragraph.".into();
-        for fig in [figs::line_figure(), figs::scatter_figure(), figs::grid_figure()] {
+        for fig in [
+            figs::line_figure(),
+            figs::scatter_figure(),
+            figs::grid_figure(),
+        ] {
             let files = write_all(&fig, dir).unwrap();
             r.sections.push(
                 ReportSection::for_figure(
@@ -742,12 +748,19 @@ mod tests {
             let png = std::fs::read(dir.path().join(format!("{id}.png"))).unwrap();
             let uri = format!("data:image/png;base64,{}", b64.encode(png));
             assert!(html.contains(&uri), "{id} PNG not embedded");
-            assert!(html.contains(&format!("href=\"#fig-{id}\"")), "{id} not in contents");
+            assert!(
+                html.contains(&format!("href=\"#fig-{id}\"")),
+                "{id} not in contents"
+            );
             assert!(html.contains(&format!("id=\"fig-{id}\"")));
         }
         let svg = std::fs::read(dir.path().join("only.svg")).unwrap();
         assert!(html.contains(&format!("data:image/svg+xml;base64,{}", b64.encode(svg))));
-        assert_eq!(html.matches("<img ").count(), 4, "SVGs with a PNG twin are not embedded");
+        assert_eq!(
+            html.matches("<img ").count(),
+            4,
+            "SVGs with a PNG twin are not embedded"
+        );
         assert!(!html.contains("http://") && !html.contains("https://"));
         assert!(!html.contains("<script>"));
         assert!(html.contains("&lt;script&gt;") && html.contains("&lt;reproduction&gt; &amp;"));
@@ -771,12 +784,19 @@ mod tests {
             rest = &after[end..];
         }
         let files: Vec<&String> = targets.iter().filter(|t| !t.starts_with('#')).collect();
-        assert_eq!(files.len(), 3 * 4 + 2, "3 images + 9 file links + 1 SVG image + link");
+        assert_eq!(
+            files.len(),
+            3 * 4 + 2,
+            "3 images + 9 file links + 1 SVG image + link"
+        );
         for t in files {
             assert!(dir.path().join(t).is_file(), "link {t} does not resolve");
         }
         for t in targets.iter().filter(|t| t.starts_with('#')) {
-            assert!(md.contains(&format!("<a id=\"{}\"></a>", &t[1..])), "anchor {t} missing");
+            assert!(
+                md.contains(&format!("<a id=\"{}\"></a>", &t[1..])),
+                "anchor {t} missing"
+            );
         }
         assert!(md.contains("![fig06](fig06.png)"));
         assert!(md.contains("K\\_i") && md.contains("fit region \\| horizon"));
@@ -794,10 +814,19 @@ mod tests {
             our_notes: String::new(),
             files: vec!["missing.png".into()],
         });
-        assert!(matches!(write_html(&report, dir.path()), Err(Error::Output { .. })));
-        assert!(matches!(write_markdown(&report, dir.path()), Err(Error::Output { .. })));
+        assert!(matches!(
+            write_html(&report, dir.path()),
+            Err(Error::Output { .. })
+        ));
+        assert!(matches!(
+            write_markdown(&report, dir.path()),
+            Err(Error::Output { .. })
+        ));
         report.sections[0].files = vec!["../etc/passwd".into()];
-        assert!(matches!(write_markdown(&report, dir.path()), Err(Error::Output { .. })));
+        assert!(matches!(
+            write_markdown(&report, dir.path()),
+            Err(Error::Output { .. })
+        ));
         assert!(!dir.path().join(HTML_FILE).exists());
         // An empty report is fine.
         assert!(write_html(&Report::new("empty"), dir.path()).is_ok());
