@@ -1310,7 +1310,24 @@ pub(crate) mod tests {
     fn preview() {
         let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("target/plot-preview");
         std::fs::create_dir_all(&dir).unwrap();
-        for fig in [line_figure(), scatter_figure(), grid_figure()] {
+        let e2: Vec<(f64, f64)> = (1..=60)
+            .map(|k| {
+                let ki = k as f64 * 0.5;
+                (ki, 0.8 / ki + 0.01 * (ki * 2.0).sin().abs())
+            })
+            .collect();
+        let log = Figure::single(
+            "fig19",
+            "Hybrid-internal L2 error at τ = 1000",
+            Panel::xy(
+                "Kᵢ",
+                "E₂ₕ(1000)",
+                vec![Series::line("μ̄ = 1.2", e2).with_style(Style::LinePoints(4))],
+            )
+            .with_log_x()
+            .with_log_y(),
+        );
+        for fig in [line_figure(), scatter_figure(), grid_figure(), log] {
             write_all(&fig, &dir).unwrap();
         }
     }
