@@ -1,6 +1,9 @@
 //! Output: tables, plots, report. Files are written atomically.
 
+pub mod plot;
+pub mod report;
 pub mod summary;
+pub mod table;
 pub mod table;
 
 use std::io::Write;
