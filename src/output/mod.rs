@@ -4,7 +4,6 @@ pub mod plot;
 pub mod report;
 pub mod summary;
 pub mod table;
-pub mod table;
 
 use std::io::Write;
 use std::path::Path;
