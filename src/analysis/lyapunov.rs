@@ -81,6 +81,9 @@ pub struct LyapunovSettings {
     pub last_exponent: LastExponent,
     /// Number of points of the convergence history.
     pub history_points: usize,
+    /// How many leading exponents to compute (`None`: the whole spectrum). Fewer
+    /// columns are cheaper; λ1 alone needs one (Fig. 6), `d_L` with `j = 2` two.
+    pub exponents: Option<usize>,
 }
 
 impl Default for LyapunovSettings {
@@ -96,6 +99,7 @@ impl Default for LyapunovSettings {
             blocks: 20,
             last_exponent: LastExponent::Auto,
             history_points: 200,
+            exponents: None,
         }
     }
 }
@@ -142,6 +146,9 @@ impl LyapunovSettings {
                 format!("an integer in [2, {}]", (self.horizon / dt).floor()),
             ));
         }
+        if self.exponents == Some(0) {
+            return Err(Error::invalid("exponents", 0, "at least 1"));
+        }
         crate::study::simulate::validate_tolerances(self.tolerances)
     }
 }
@@ -161,8 +168,8 @@ pub struct LyapunovSpectrum {
     /// Time average of `tr J` over the accumulation window (Σ λ_i must equal it).
     pub mean_trace: f64,
     /// `Σ λ_i − ⟨tr J⟩` (zero up to quadrature and integration error; exact by
-    /// construction for the Liouville closure).
-    pub sum_rule_residual: f64,
+    /// construction for the Liouville closure); `None` for a partial spectrum.
+    pub sum_rule_residual: Option<f64>,
     /// Whether the last exponent came from Liouville's formula.
     pub liouville_closure: bool,
     /// Convergence history: `(τ, running estimate of the exponents)`.
@@ -181,8 +188,13 @@ pub struct LyapunovSpectrum {
     pub stats: StepStats,
 }
 
-/// Per-interval observer: called with the fraction of the work done, in [0, 1].
+/// Progress observer: called with the fraction of the work done, in [0, 1].
 pub type ProgressFn<'a> = &'a mut dyn FnMut(f64);
+
+/// Interval observer: called after every re-orthonormalisation interval with
+/// `(τ, y)`. With `Δτ` dividing the forcing period it yields a stroboscopic
+/// section from the same integration.
+pub type IntervalFn<'a> = &'a mut dyn FnMut(f64, &[f64]);
 
 /// Lyapunov spectrum of `system` from `(t0, y0)` (convenience call).
 ///
@@ -208,6 +220,22 @@ pub fn lyapunov_spectrum_with_progress<S: System>(
     settings: &LyapunovSettings,
     progress: ProgressFn<'_>,
 ) -> Result<LyapunovSpectrum> {
+    lyapunov_spectrum_observed(system, t0, y0, settings, progress, &mut |_, _| {})
+}
+
+/// As [`lyapunov_spectrum_with_progress`], also reporting the state at the end
+/// of every interval `τ_j = τ_0 + j Δτ` (transient included).
+///
+/// # Errors
+/// As [`lyapunov_spectrum`].
+pub fn lyapunov_spectrum_observed<S: System>(
+    system: &S,
+    t0: f64,
+    y0: &[f64],
+    settings: &LyapunovSettings,
+    progress: ProgressFn<'_>,
+    on_interval: IntervalFn<'_>,
+) -> Result<LyapunovSpectrum> {
     settings.validate()?;
     if y0.len() != system.dim() || y0.iter().any(|v| !v.is_finite()) {
         return Err(Error::invalid(
@@ -217,8 +245,8 @@ pub fn lyapunov_spectrum_with_progress<S: System>(
         ));
     }
     match settings.method {
-        QrMethod::Discrete => discrete_qr(system, t0, y0, settings, progress),
-        QrMethod::Continuous => continuous_qr(system, t0, y0, settings, progress),
+        QrMethod::Discrete => discrete_qr(system, t0, y0, settings, progress, on_interval),
+        QrMethod::Continuous => continuous_qr(system, t0, y0, settings, progress, on_interval),
     }
 }
 
@@ -385,12 +413,15 @@ fn discrete_qr<S: System>(
     y0: &[f64],
     settings: &LyapunovSettings,
     progress: ProgressFn<'_>,
+    on_interval: IntervalFn<'_>,
 ) -> Result<LyapunovSpectrum> {
     let n = system.dim();
     let dt = settings.renormalisation_interval;
     let mut jac = vec![0.0; n * n];
-    let liouville = uses_liouville(system, t0, y0, settings);
-    let k = if liouville { n - 1 } else { n };
+    // `m` exponents are reported; `k` tangent columns are integrated.
+    let m = settings.exponents.map_or(n, |e| e.min(n));
+    let liouville = m == n && uses_liouville(system, t0, y0, settings);
+    let k = if liouville { n - 1 } else { m };
     let options = StepperOptions {
         tolerances: settings.tolerances,
         ..StepperOptions::default()
@@ -409,17 +440,12 @@ fn discrete_qr<S: System>(
     let mut r = vec![0.0; k];
     let mut logs = vec![0.0; n];
     let transient_intervals = (settings.transient / dt).ceil() as usize;
-    let mut acc = Accumulator::new(n, settings);
+    let mut acc = Accumulator::new(m, settings);
     let total = transient_intervals + acc.total_intervals;
-    let t_start = t0 + transient_intervals as f64 * dt;
     let mut trace_integral = 0.0;
     for j in 1..=total {
         // Times as t0 + j·Δτ (not repeated addition) so the grid does not drift.
-        let target = if j <= transient_intervals {
-            t0 + j as f64 * dt
-        } else {
-            t_start + (j - transient_intervals) as f64 * dt
-        };
+        let target = t0 + j as f64 * dt;
         let prev = stepper.t();
         let tr = advance_with_trace(
             stepper.as_mut(),
@@ -442,8 +468,9 @@ fn discrete_qr<S: System>(
                 logs[n - 1] = tr - logs[..n - 1].iter().sum::<f64>();
             }
             trace_integral += tr;
-            acc.add(target, target - prev, &logs);
+            acc.add(target, target - prev, &logs[..m]);
         }
+        on_interval(target, &stepper.state()[..n]);
         progress(j as f64 / total as f64);
     }
     finish(
@@ -478,7 +505,8 @@ fn finish<S: System>(
     }
     let (exponents, exponents_stderr) = sort_descending(&raw, &raw_err);
     let mean_trace = trace_integral / acc.elapsed;
-    let sum_rule_residual = exponents.iter().sum::<f64>() - mean_trace;
+    let sum_rule_residual =
+        (exponents.len() == system.dim()).then(|| exponents.iter().sum::<f64>() - mean_trace);
     let (extended_exponents, extended_with_time) = extend_with_time(system, &exponents);
     let history = acc
         .history
@@ -626,11 +654,14 @@ fn continuous_qr<S: System>(
     y0: &[f64],
     settings: &LyapunovSettings,
     progress: ProgressFn<'_>,
+    on_interval: IntervalFn<'_>,
 ) -> Result<LyapunovSpectrum> {
     let n = system.dim();
     let dt = settings.renormalisation_interval;
-    let liouville = uses_liouville(system, t0, y0, settings);
-    let k = if liouville { n - 1 } else { n };
+    // `m` exponents are reported; `k` tangent columns are integrated.
+    let m = settings.exponents.map_or(n, |e| e.min(n));
+    let liouville = m == n && uses_liouville(system, t0, y0, settings);
+    let k = if liouville { n - 1 } else { m };
     let cq = ContinuousQr { system, n, k };
     let mut z0 = y0.to_vec();
     z0.extend(identity_columns(n, k));
@@ -642,24 +673,20 @@ fn continuous_qr<S: System>(
     let mut stepper = make_stepper(settings.solver, &cq, t0, &z0, &[], options)?;
     let mut budget = stepper.max_steps();
     let mut work = StepStats::default();
-    let m = cq.dim();
-    let mut z = vec![0.0; m];
-    let mut scratch = vec![0.0; m];
+    let augmented = cq.dim();
+    let mut z = vec![0.0; augmented];
+    let mut scratch = vec![0.0; augmented];
     let mut jac = vec![0.0; n * n];
     let mut r = vec![0.0; k];
     let mut logs = vec![0.0; n];
     let transient_intervals = (settings.transient / dt).ceil() as usize;
-    let mut acc = Accumulator::new(n, settings);
+    let mut acc = Accumulator::new(m, settings);
     let total = transient_intervals + acc.total_intervals;
-    let t_start = t0 + transient_intervals as f64 * dt;
     let mut trace_integral = 0.0;
     let rho = n + n * k;
     for j in 1..=total {
-        let target = if j <= transient_intervals {
-            t0 + j as f64 * dt
-        } else {
-            t_start + (j - transient_intervals) as f64 * dt
-        };
+        // Times as t0 + j·Δτ (not repeated addition) so the grid does not drift.
+        let target = t0 + j as f64 * dt;
         let prev = stepper.t();
         let mut tr = 0.0;
         while stepper.t() != target {
@@ -708,8 +735,9 @@ fn continuous_qr<S: System>(
         work += spent;
         if j > transient_intervals {
             trace_integral += tr;
-            acc.add(target, target - prev, &logs);
+            acc.add(target, target - prev, &logs[..m]);
         }
+        on_interval(target, &stepper.state()[..n]);
         progress(j as f64 / total as f64);
     }
     let mut result = finish(
@@ -1000,6 +1028,73 @@ mod tests {
                 "{:?} vs {:?} (tol {tol})",
                 d.exponents,
                 c.exponents
+            );
+        }
+    }
+
+    #[test]
+    fn leading_exponents_alone_match_the_full_spectrum_and_the_observer_sees_the_section() {
+        let sys = ReferencePendulum {
+            gamma: 0.1,
+            forcing: Forcing {
+                mu_bar: 1.2,
+                omega: 1.0,
+            },
+        };
+        let period = std::f64::consts::TAU;
+        let base = LyapunovSettings {
+            transient: 8.0 * period,
+            horizon: 400.0 * period,
+            renormalisation_interval: period / 8.0,
+            ..short(QrMethod::Discrete, Solver::Stiff)
+        };
+        let full = lyapunov_spectrum(&sys, 0.0, &[0.0, 0.0], &base).unwrap();
+        let mut strobe = Vec::new();
+        let one = lyapunov_spectrum_observed(
+            &sys,
+            0.0,
+            &[0.0, 0.0],
+            &LyapunovSettings {
+                exponents: Some(1),
+                ..base
+            },
+            &mut |_| {},
+            &mut |t, y| {
+                let k = (t / period).round();
+                if (t - k * period).abs() < 1e-9 {
+                    strobe.push((k, y[0], y[1]));
+                }
+            },
+        )
+        .unwrap();
+        assert_eq!(one.exponents.len(), 1);
+        assert!(one.sum_rule_residual.is_none() && full.sum_rule_residual.is_some());
+        assert!(
+            (one.exponents[0] - full.exponents[0]).abs() < 0.01,
+            "{:?} vs {:?}",
+            one.exponents,
+            full.exponents
+        );
+        // One state per forcing period, at the same times as a stroboscopic section
+        // (compared over the first periods only: the orbit is chaotic, so two
+        // integrations with different step sequences part at rate λ1).
+        let sec = crate::analysis::stroboscopic_section(
+            &sys,
+            0.0,
+            &[0.0, 0.0],
+            &crate::analysis::SectionSettings {
+                transient: 0.0,
+                t_end: 408.0 * period,
+                ..Default::default()
+            },
+        )
+        .unwrap();
+        assert_eq!(strobe.len(), 408);
+        for (k, theta, omega) in strobe.iter().take(4) {
+            let p = sec.unwrapped.chunks(2).nth(*k as usize).unwrap();
+            assert!(
+                (p[0] - theta).abs() < 1e-4 && (p[1] - omega).abs() < 1e-4,
+                "k = {k}: {p:?} vs ({theta}, {omega})"
             );
         }
     }
