@@ -20,8 +20,8 @@ pub use correlation::{
 };
 pub use dimension::{lyapunov_dimension, lyapunov_dimension_with_errors, LyapunovDimension};
 pub use lyapunov::{
-    lyapunov_spectrum, lyapunov_spectrum_with_progress, LastExponent, LyapunovSettings,
-    LyapunovSpectrum, QrMethod,
+    lyapunov_spectrum, lyapunov_spectrum_observed, lyapunov_spectrum_with_progress, LastExponent,
+    LyapunovSettings, LyapunovSpectrum, QrMethod,
 };
 pub use norms::{hybrid_l2_error, l2_error, E2Accumulator, E2hAccumulator, L2ErrorSeries};
 pub use poincare::{stroboscopic_section, SectionSettings, StroboscopicSection};

@@ -61,8 +61,10 @@ pub fn run(a: CompareArgs) -> Result<()> {
     };
     hybridsim::study::simulate::validate_tolerances(settings.tolerances)?;
     settings.validate()?;
-    let progress = Progress::new(&["reference", "hybrid"]);
-    let result = compare(&parameters, &settings, &|stage, f| progress.set(stage, f));
+    let progress = Progress::new();
+    let result = compare(&parameters, &settings, &|stage, f| {
+        progress.set_fraction(stage, f)
+    });
     progress.finish();
     let result = result?;
     let text = if a.json {

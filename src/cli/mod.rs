@@ -4,6 +4,7 @@
 mod args;
 mod compare;
 mod progress;
+mod reproduce;
 mod simulate;
 
 use anyhow::Result;
@@ -23,6 +24,8 @@ enum Command {
     Simulate(simulate::SimulateArgs),
     /// Compare reference and hybrid: Lyapunov spectra, dimension, correlation exponents, L2 errors, case.
     Compare(compare::CompareArgs),
+    /// Reproduce every figure and number of the paper: data (CSV), plots (SVG, PNG), report.html/md.
+    Reproduce(reproduce::ReproduceArgs),
 }
 
 /// Exit code for bad input (as clap uses for bad flags).
@@ -38,6 +41,7 @@ pub fn run(cli: Cli) -> Result<()> {
     match cli.command {
         Command::Simulate(a) => simulate::run(a),
         Command::Compare(a) => compare::run(a),
+        Command::Reproduce(a) => reproduce::run(a),
     }
 }
 

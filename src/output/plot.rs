@@ -765,6 +765,16 @@ fn in_range(&(x, y): &(f64, f64), xr: (f64, f64), yr: (f64, f64)) -> bool {
 
 /// Tick label: plain decimals for moderate magnitudes, scientific otherwise,
 /// without trailing zeros.
+/// Tick label of `v` on an axis spanning `span`: values within `1e-9 · span`
+/// of zero are zero (ticks are computed as `lo + k·step`, so a tick meant to be
+/// 0 can come out as ±1e-17).
+fn tick_label_on(v: f64, span: f64) -> String {
+    if v.abs() <= 1e-9 * span.abs() {
+        return "0".into();
+    }
+    tick_label(v)
+}
+
 fn tick_label(v: f64) -> String {
     let a = v.abs();
     if a == 0.0 {
@@ -832,14 +842,15 @@ where
     let mut chart = chart_builder(area, panel)
         .build_cartesian_2d(x_coord, y_coord)
         .map_err(err)?;
+    let (x_span, y_span) = (xr.1 - xr.0, yr.1 - yr.0);
     chart
         .configure_mesh()
         .x_desc(panel.x_label.as_str())
         .y_desc(panel.y_label.as_str())
         .axis_desc_style(font(AXIS_LABEL_PX))
         .label_style(font(TICK_PX))
-        .x_label_formatter(&|v| tick_label(*v))
-        .y_label_formatter(&|v| tick_label(*v))
+        .x_label_formatter(&|v| tick_label_on(*v, x_span))
+        .y_label_formatter(&|v| tick_label_on(*v, y_span))
         .x_labels(8)
         .y_labels(8)
         .light_line_style(RGBColor(244, 244, 244))
@@ -1302,6 +1313,8 @@ pub(crate) mod tests {
         assert_eq!(tick_label(2500.0), "2500");
         assert_eq!(tick_label(1e-6), "1e-6");
         assert_eq!(tick_label(0.0), "0");
+        assert_eq!(tick_label_on(-2.8e-17, 0.4), "0");
+        assert_eq!(tick_label_on(1e-6, 1e-5), "1e-6");
     }
 
     /// Writes the test figures to `target/plot-preview/` for looking at by eye.

@@ -1,4 +1,7 @@
 //! Studies: simulations, sweeps and the paper's figures.
 
 pub mod compare;
+pub mod figures;
+pub mod reproduce;
 pub mod simulate;
+pub mod sweep;

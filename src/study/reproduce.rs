@@ -1,0 +1,696 @@
+//! The whole paper from one call: every figure's data, the published numbers
+//! beside ours, and the paper's claims with verdicts (`hybridsim reproduce`).
+//!
+//! Horizons. The λ1 sweeps (Figs. 6, 15–18) use one run per point and system
+//! to τ = `sweep.t_end` (default 3000) with the QR interval `T/8`, so the same
+//! run also yields the stroboscopic section used to classify the point. Where
+//! both systems are chaotic, the correlation exponents (Fig. 17) come from a
+//! section to the paper's τ = 10⁴. The showcase cases (Figs. 7–14, 21 and the
+//! numbers table) use the paper's horizons: τ = 1000 for time series and L2
+//! errors, τ = 10⁴ for sections and for the compared exponents.
+
+use crate::analysis::{
+    correlation_exponent, stroboscopic_section, CorrelationSettings, PeriodicComponent,
+    SectionSettings,
+};
+use crate::error::Result;
+use crate::integrate::{Solver, Tolerances};
+use crate::models::Parameters;
+use crate::study::compare::{compare, l2_errors, relative_error, CompareSettings, Comparison};
+use crate::study::simulate::{run_system, InitialState};
+use crate::study::sweep::{analyse_point, par_map, PointResult, PointSettings};
+use crate::system::System;
+use serde::{Deserialize, Serialize};
+use std::collections::BTreeSet;
+
+/// Every figure id `reproduce` knows, in the paper's order.
+pub const FIGURE_IDS: [&str; 25] = [
+    "fig06", "fig07", "fig08", "fig09", "fig10", "fig11", "fig12", "fig13", "fig14", "fig15",
+    "fig16", "fig17", "fig18", "fig19", "fig20", "fig21", "figA22", "figA23", "figA24", "figA25",
+    "figA26", "figA27", "figA28", "figA29", "basin",
+];
+
+/// Settings of the reproduction. `Default` is the full run with the paper's
+/// parameters; [`ReproduceSettings::quick`] a coarse preview.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ReproduceSettings {
+    /// Baseline parameters (the paper's; μ̄ and Ki vary per figure).
+    pub parameters: Parameters,
+    /// Integrator for everything.
+    pub solver: Solver,
+    /// Tolerances (paper: 1e-7).
+    pub tolerances: Tolerances,
+    /// μ̄ grid of Figs. 6 and 15–18: `[mu_min, mu_max]` at `mu_step`.
+    pub mu_min: f64,
+    /// Upper end of the μ̄ grid.
+    pub mu_max: f64,
+    /// Step of the μ̄ grid (paper figure resolution: 0.01).
+    pub mu_step: f64,
+    /// Per-point analysis of the sweeps.
+    pub sweep: PointSettings,
+    /// End of the section runs (paper: τ = 10⁴).
+    pub section_t_end: f64,
+    /// Transient before sections and compared exponents.
+    pub transient: f64,
+    /// L2 errors: time of the reported value (paper: 1000) and quadrature step.
+    pub l2_time: f64,
+    /// L2 quadrature step.
+    pub l2_dt: f64,
+    /// Ki grid of Figs. 19–20.
+    pub k_i_values: Vec<f64>,
+    /// Initial state of every run except the μ̄ = 1.114 case.
+    pub initial: InitialState,
+    /// Initial state of the μ̄ = 1.114 case (Figs. 7, 8, 19, 20, A.22), chosen
+    /// so that the paper's opposite rotation is reproduced (see the report).
+    pub initial_1114: InitialState,
+    /// μ̄ values at which the default solver is checked against DP5.
+    pub dp5_check: Vec<f64>,
+    /// End of the DP5 check runs.
+    pub dp5_check_t_end: f64,
+    /// Figures to produce (`None`: all).
+    pub only: Option<BTreeSet<String>>,
+}
+
+impl Default for ReproduceSettings {
+    fn default() -> Self {
+        ReproduceSettings {
+            parameters: Parameters::default(),
+            solver: Solver::Stiff,
+            tolerances: Tolerances::default(),
+            mu_min: 0.05,
+            mu_max: 3.5,
+            mu_step: 0.01,
+            sweep: PointSettings::default(),
+            section_t_end: 10_000.0,
+            transient: 500.0,
+            l2_time: 1000.0,
+            l2_dt: 0.01,
+            k_i_values: (1..=40).map(|k| 0.5 * k as f64).collect(),
+            initial: InitialState::default(),
+            initial_1114: InitialState::default(),
+            dp5_check: vec![0.7, 1.2, 2.2],
+            dp5_check_t_end: 1500.0,
+            only: None,
+        }
+    }
+}
+
+impl ReproduceSettings {
+    /// A coarse preview (under a minute on two cores): μ̄ step 0.1, short horizons.
+    pub fn quick() -> Self {
+        ReproduceSettings {
+            mu_step: 0.1,
+            sweep: PointSettings {
+                t_end: 1200.0,
+                transient: 300.0,
+                ..PointSettings::default()
+            },
+            section_t_end: 3000.0,
+            transient: 300.0,
+            l2_dt: 0.02,
+            k_i_values: vec![1.0, 2.0, 3.0, 4.0, 6.0, 8.0, 10.0, 14.0, 20.0],
+            dp5_check: vec![1.2],
+            dp5_check_t_end: 400.0,
+            ..ReproduceSettings::default()
+        }
+    }
+
+    /// Whether figure `id` is wanted.
+    pub fn wants(&self, id: &str) -> bool {
+        self.only.as_ref().is_none_or(|o| o.contains(id))
+    }
+
+    /// The μ̄ grid `mu_min + k · mu_step`.
+    pub fn mu_grid(&self) -> Vec<f64> {
+        let n = ((self.mu_max - self.mu_min) / self.mu_step + 1e-9).floor() as usize;
+        (0..=n)
+            .map(|k| round_grid(self.mu_min + k as f64 * self.mu_step))
+            .collect()
+    }
+
+    fn compare_settings(&self, initial: &InitialState) -> CompareSettings {
+        CompareSettings {
+            solver: self.solver,
+            tolerances: self.tolerances,
+            initial: initial.clone(),
+            transient: self.transient,
+            t_end: self.section_t_end,
+            l2_time: self.l2_time,
+            l2_dt: self.l2_dt,
+            ..CompareSettings::default()
+        }
+    }
+}
+
+/// Round a grid value to 12 significant digits so `0.05 + 7·0.01` prints as `0.12`.
+fn round_grid(x: f64) -> f64 {
+    let scale = 1e12;
+    (x * scale).round() / scale
+}
+
+/// One μ̄ of a λ1 sweep: both systems' point analyses, and where both are
+/// chaotic, the correlation exponents of their sections to τ = `section_t_end`.
+#[derive(Debug, Clone, Serialize)]
+pub struct SweepRow {
+    /// μ̄.
+    pub mu_bar: f64,
+    /// Ki.
+    pub k_i: f64,
+    /// Reference pendulum (or the failure).
+    pub reference: std::result::Result<PointResult, String>,
+    /// Hybrid pendulum (or the failure).
+    pub hybrid: std::result::Result<PointResult, String>,
+    /// ν of the reference section, if both chaotic and a scaling region was found.
+    pub nu_reference: Option<f64>,
+    /// ν of the hybrid section.
+    pub nu_hybrid: Option<f64>,
+}
+
+impl SweepRow {
+    /// Whether both systems are chaotic.
+    pub fn both_chaotic(&self) -> bool {
+        matches!((&self.reference, &self.hybrid), (Ok(r), Ok(h)) if r.classification == "chaotic" && h.classification == "chaotic")
+    }
+
+    /// `(errλ1, errdL, errν)` (Eqs. 31–33) where both are chaotic.
+    pub fn errors(&self) -> Option<(f64, Option<f64>, Option<f64>)> {
+        if !self.both_chaotic() {
+            return None;
+        }
+        let (r, h) = (self.reference.as_ref().ok()?, self.hybrid.as_ref().ok()?);
+        let e_l = relative_error(r.exponents[0], h.exponents[0]);
+        let e_d = r
+            .lyapunov_dimension
+            .zip(h.lyapunov_dimension)
+            .map(|(a, b)| relative_error(a, b));
+        let e_n = self
+            .nu_reference
+            .zip(self.nu_hybrid)
+            .map(|(a, b)| relative_error(a, b));
+        Some((e_l, e_d, e_n))
+    }
+}
+
+/// Progress of the reproduction: `(study, done, total)`.
+pub type ReproduceProgress<'a> = &'a (dyn Fn(&str, usize, usize) + Sync);
+
+fn section_nu<S: System>(system: &S, y0: &[f64], settings: &ReproduceSettings) -> Option<f64> {
+    let s = SectionSettings {
+        solver: settings.solver,
+        tolerances: settings.tolerances,
+        transient: settings.transient,
+        t_end: settings.section_t_end,
+    };
+    let sec = stroboscopic_section(system, 0.0, y0, &s).ok()?;
+    let pts: Vec<[f64; 2]> = sec
+        .projection(0, 1)
+        .into_iter()
+        .map(|(a, b)| [a, b])
+        .collect();
+    let cs = CorrelationSettings {
+        periodic: vec![PeriodicComponent::angle(0)],
+        ..CorrelationSettings::default()
+    };
+    correlation_exponent(&pts, &cs).ok()?.value()
+}
+
+/// The λ1 sweep over μ̄ at integral gain `k_i` (Figs. 6, 15–18).
+pub fn lambda_sweep(
+    settings: &ReproduceSettings,
+    k_i: f64,
+    with_nu: bool,
+    label: &str,
+    progress: ReproduceProgress<'_>,
+) -> Vec<SweepRow> {
+    let grid = settings.mu_grid();
+    let point = PointSettings {
+        solver: settings.solver,
+        tolerances: settings.tolerances,
+        ..settings.sweep.clone()
+    };
+    par_map(
+        &grid,
+        |&mu_bar| {
+            let p = Parameters {
+                mu_bar,
+                k_i,
+                ..settings.parameters
+            };
+            let reference = p
+                .reference()
+                .and_then(|r| analyse_point(&r, &settings.initial.reference(), &point))
+                .map_err(|e| e.to_string());
+            let hybrid = p
+                .hybrid()
+                .and_then(|h| {
+                    let y0 = settings.initial.hybrid(&h)?;
+                    analyse_point(&h, &y0, &point)
+                })
+                .map_err(|e| e.to_string());
+            let mut row = SweepRow {
+                mu_bar,
+                k_i,
+                reference,
+                hybrid,
+                nu_reference: None,
+                nu_hybrid: None,
+            };
+            if with_nu && row.both_chaotic() {
+                if let (Ok(r), Ok(h)) = (p.reference(), p.hybrid()) {
+                    row.nu_reference = section_nu(&r, &settings.initial.reference(), settings);
+                    row.nu_hybrid = settings
+                        .initial
+                        .hybrid(&h)
+                        .ok()
+                        .and_then(|y0| section_nu(&h, &y0, settings));
+                }
+            }
+            row
+        },
+        &|d, t| progress(label, d, t),
+    )
+}
+
+/// A sampled pair of trajectories on `[0, t_end]`.
+#[derive(Debug, Clone, Serialize)]
+pub struct TrajectoryPair {
+    /// μ̄.
+    pub mu_bar: f64,
+    /// Ki.
+    pub k_i: f64,
+    /// Sample times.
+    pub tau: Vec<f64>,
+    /// Reference states, rows of 2.
+    pub reference: Vec<[f64; 2]>,
+    /// Hybrid states, rows of the hybrid dimension.
+    pub hybrid: Vec<Vec<f64>>,
+    /// Initial state used.
+    pub initial: InitialState,
+}
+
+/// Both systems sampled every `dt` on `[0, t_end]`.
+///
+/// # Errors
+/// Invalid parameters or integration failures.
+pub fn trajectory_pair(
+    settings: &ReproduceSettings,
+    mu_bar: f64,
+    k_i: f64,
+    initial: &InitialState,
+    t_end: f64,
+    dt: f64,
+) -> Result<TrajectoryPair> {
+    let p = Parameters {
+        mu_bar,
+        k_i,
+        ..settings.parameters
+    };
+    let (r, h) = (p.reference()?, p.hybrid()?);
+    let count = (t_end / dt).round() as usize;
+    let times: Vec<f64> = (0..=count)
+        .map(|k| t_end * k as f64 / count as f64)
+        .collect();
+    let y_h = initial.hybrid(&h)?;
+    let (tr, th) = rayon::join(
+        || {
+            run_system(
+                &r,
+                &initial.reference(),
+                &times,
+                settings.solver,
+                settings.tolerances,
+            )
+        },
+        || run_system(&h, &y_h, &times, settings.solver, settings.tolerances),
+    );
+    let (tr, th) = (tr?, th?);
+    Ok(TrajectoryPair {
+        mu_bar,
+        k_i,
+        tau: times,
+        reference: tr.y.chunks(2).map(|c| [c[0], c[1]]).collect(),
+        hybrid: th.y.chunks(th.dim).map(|c| c.to_vec()).collect(),
+        initial: initial.clone(),
+    })
+}
+
+/// One point of the Ki study (Figs. 19–20).
+#[derive(Debug, Clone, Serialize)]
+pub struct KiRow {
+    /// μ̄.
+    pub mu_bar: f64,
+    /// Ki.
+    pub k_i: f64,
+    /// `E2(l2_time)` (Eq. 27), or the failure.
+    pub e2: std::result::Result<f64, String>,
+    /// `E2h(l2_time)` (Eq. 34).
+    pub e2h: std::result::Result<f64, String>,
+    /// Mean angular velocity of the reference and the hybrid's θc over the last
+    /// fifth of `[0, l2_time]` (the direction of rotation).
+    pub rotation: Option<(f64, f64)>,
+    /// Hybrid classification at this Ki (`None` if not computed).
+    pub hybrid_classification: Option<&'static str>,
+}
+
+/// E2 and E2h at `l2_time` over the Ki grid for each μ̄ (Figs. 19–20); with
+/// `classify_at`, the hybrid is also classified at that μ̄ (the paper's
+/// μ̄ = 3.0 transition near Ki ≈ 4).
+pub fn ki_study(
+    settings: &ReproduceSettings,
+    mu_values: &[(f64, InitialState)],
+    classify_at: Option<f64>,
+    progress: ReproduceProgress<'_>,
+) -> Vec<KiRow> {
+    let jobs: Vec<(f64, f64, InitialState)> = mu_values
+        .iter()
+        .flat_map(|(mu, ic)| {
+            settings
+                .k_i_values
+                .iter()
+                .map(move |&k| (*mu, k, ic.clone()))
+        })
+        .collect();
+    par_map(
+        &jobs,
+        |(mu_bar, k_i, initial)| {
+            let p = Parameters {
+                mu_bar: *mu_bar,
+                k_i: *k_i,
+                ..settings.parameters
+            };
+            let cs = settings.compare_settings(initial);
+            let l2 = l2_errors(&p, &cs).map_err(|e| e.to_string());
+            let rotation = trajectory_rotation(settings, &p, initial).ok();
+            let hybrid_classification = (classify_at == Some(*mu_bar))
+                .then(|| {
+                    let point = PointSettings {
+                        solver: settings.solver,
+                        tolerances: settings.tolerances,
+                        ..settings.sweep.clone()
+                    };
+                    p.hybrid()
+                        .and_then(|h| analyse_point(&h, &initial.hybrid(&h)?, &point))
+                        .ok()
+                        .map(|r| r.classification)
+                })
+                .flatten();
+            KiRow {
+                mu_bar: *mu_bar,
+                k_i: *k_i,
+                e2: l2
+                    .as_ref()
+                    .map(|(e, _)| e.last().unwrap_or(f64::NAN))
+                    .map_err(Clone::clone),
+                e2h: l2
+                    .as_ref()
+                    .map(|(_, e)| e.last().unwrap_or(f64::NAN))
+                    .map_err(Clone::clone),
+                rotation,
+                hybrid_classification,
+            }
+        },
+        &|d, t| progress("Ki study", d, t),
+    )
+}
+
+fn trajectory_rotation(
+    settings: &ReproduceSettings,
+    p: &Parameters,
+    initial: &InitialState,
+) -> Result<(f64, f64)> {
+    let t1 = settings.l2_time;
+    let t0 = 0.8 * t1;
+    let (r, h) = (p.reference()?, p.hybrid()?);
+    let times = [0.0, t0, t1];
+    let tr = run_system(
+        &r,
+        &initial.reference(),
+        &times,
+        settings.solver,
+        settings.tolerances,
+    )?;
+    let th = run_system(
+        &h,
+        &initial.hybrid(&h)?,
+        &times,
+        settings.solver,
+        settings.tolerances,
+    )?;
+    let rate = |y: &[f64], d: usize| (y[2 * d] - y[d]) / (t1 - t0);
+    Ok((rate(&tr.y, tr.dim), rate(&th.y, th.dim)))
+}
+
+/// Sections of both systems to `section_t_end` at (μ̄, Ki).
+#[derive(Debug, Clone, Serialize)]
+pub struct SectionPair {
+    /// μ̄.
+    pub mu_bar: f64,
+    /// Ki.
+    pub k_i: f64,
+    /// Reference (θ, θ′).
+    pub reference: Vec<(f64, f64)>,
+    /// Hybrid (θc, θc′).
+    pub hybrid_c: Vec<(f64, f64)>,
+    /// Hybrid (θp, θp′).
+    pub hybrid_p: Vec<(f64, f64)>,
+}
+
+/// Stroboscopic sections of both systems (Figs. 11, 14, 21, A.25, A.28, A.29).
+///
+/// # Errors
+/// Invalid parameters or integration failures.
+pub fn section_pair(settings: &ReproduceSettings, mu_bar: f64, k_i: f64) -> Result<SectionPair> {
+    let p = Parameters {
+        mu_bar,
+        k_i,
+        ..settings.parameters
+    };
+    let (r, h) = (p.reference()?, p.hybrid()?);
+    let s = SectionSettings {
+        solver: settings.solver,
+        tolerances: settings.tolerances,
+        transient: settings.transient,
+        t_end: settings.section_t_end,
+    };
+    let y_h = settings.initial.hybrid(&h)?;
+    let (sr, sh) = rayon::join(
+        || stroboscopic_section(&r, 0.0, &settings.initial.reference(), &s),
+        || stroboscopic_section(&h, 0.0, &y_h, &s),
+    );
+    let (sr, sh) = (sr?, sh?);
+    Ok(SectionPair {
+        mu_bar,
+        k_i,
+        reference: sr.projection(0, 1),
+        hybrid_c: sh.projection(0, 1),
+        hybrid_p: sh.projection(2, 3),
+    })
+}
+
+/// The default solver against DP5 at a sweep point.
+#[derive(Debug, Clone, Serialize)]
+pub struct SolverCheck {
+    /// μ̄.
+    pub mu_bar: f64,
+    /// System name.
+    pub system: &'static str,
+    /// λ1 ± σ with the default solver.
+    pub lambda1_default: (f64, f64),
+    /// λ1 ± σ with DP5.
+    pub lambda1_dp5: (f64, f64),
+    /// Classifications (default, DP5).
+    pub classification: (&'static str, &'static str),
+}
+
+/// Run a few sweep points with both the default solver and DP5 (the paper's method).
+pub fn solver_check(
+    settings: &ReproduceSettings,
+    progress: ReproduceProgress<'_>,
+) -> Vec<std::result::Result<SolverCheck, String>> {
+    let jobs: Vec<(f64, bool)> = settings
+        .dp5_check
+        .iter()
+        .flat_map(|&m| [(m, false), (m, true)])
+        .collect();
+    par_map(
+        &jobs,
+        |&(mu_bar, hybrid)| -> std::result::Result<SolverCheck, String> {
+            let p = Parameters {
+                mu_bar,
+                ..settings.parameters
+            };
+            let base = PointSettings {
+                tolerances: settings.tolerances,
+                t_end: settings.dp5_check_t_end,
+                ..settings.sweep.clone()
+            };
+            let run = |solver: Solver| -> Result<PointResult> {
+                let s = PointSettings {
+                    solver,
+                    ..base.clone()
+                };
+                if hybrid {
+                    let h = p.hybrid()?;
+                    analyse_point(&h, &settings.initial.hybrid(&h)?, &s)
+                } else {
+                    analyse_point(&p.reference()?, &settings.initial.reference(), &s)
+                }
+            };
+            let a = run(settings.solver).map_err(|e| e.to_string())?;
+            let b = run(Solver::Dp5).map_err(|e| e.to_string())?;
+            Ok(SolverCheck {
+                mu_bar,
+                system: if hybrid { "hybrid" } else { "reference" },
+                lambda1_default: (a.exponents[0], a.exponents_stderr[0]),
+                lambda1_dp5: (b.exponents[0], b.exponents_stderr[0]),
+                classification: (a.classification, b.classification),
+            })
+        },
+        &|d, t| progress("DP5 check", d, t),
+    )
+}
+
+/// Everything the reproduction computed (plain data; figures are built from it).
+#[derive(Debug, Clone, Serialize)]
+pub struct Reproduction {
+    /// Settings used.
+    pub settings: ReproduceSettings,
+    /// λ1 sweep at Ki = 3 (Figs. 6, 15–17).
+    pub sweep_ki3: Vec<SweepRow>,
+    /// λ1 sweep at Ki = 10 (Fig. 18).
+    pub sweep_ki10: Vec<SweepRow>,
+    /// Trajectories for the L2 and time-series figures, by μ̄.
+    pub trajectories: Vec<TrajectoryPair>,
+    /// Sections (μ̄ = 1.2, 2.2 at Ki = 3; μ̄ = 1.2 at Ki = 10).
+    pub sections: Vec<SectionPair>,
+    /// Ki study (Figs. 19–20).
+    pub ki: Vec<KiRow>,
+    /// Full comparisons at the paper's showcase points (numbers table).
+    pub comparisons: Vec<std::result::Result<Comparison, String>>,
+    /// DP5 cross-check.
+    pub solver_check: Vec<std::result::Result<SolverCheck, String>>,
+}
+
+/// Run every study the wanted figures need.
+///
+/// # Errors
+/// Invalid settings. Failures of individual sweep points are recorded in the
+/// rows, not returned.
+pub fn reproduce(
+    settings: &ReproduceSettings,
+    progress: ReproduceProgress<'_>,
+) -> Result<Reproduction> {
+    settings.parameters.validate()?;
+    settings.initial.validate()?;
+    settings.initial_1114.validate()?;
+    if !(settings.mu_step > 0.0
+        && settings.mu_max >= settings.mu_min
+        && (settings.mu_max - settings.mu_min) / settings.mu_step <= 1e6)
+    {
+        return Err(crate::Error::invalid(
+            "mu_step",
+            settings.mu_step,
+            "a positive step giving at most 1e6 grid points",
+        ));
+    }
+    let w = |ids: &[&str]| ids.iter().any(|id| settings.wants(id));
+    let sweep_ki3 = if w(&["fig06", "fig15", "fig16", "fig17"]) {
+        lambda_sweep(settings, 3.0, w(&["fig17"]), "λ1 sweep, Ki = 3", progress)
+    } else {
+        Vec::new()
+    };
+    let sweep_ki10 = if w(&["fig18"]) {
+        lambda_sweep(settings, 10.0, false, "λ1 sweep, Ki = 10", progress)
+    } else {
+        Vec::new()
+    };
+    let mut traj_jobs: Vec<(f64, InitialState)> = Vec::new();
+    if w(&["fig07"]) {
+        traj_jobs.push((0.7, settings.initial.clone()));
+        traj_jobs.push((2.6, settings.initial.clone()));
+    }
+    if w(&["fig07", "fig08", "figA22"]) {
+        traj_jobs.push((1.114, settings.initial_1114.clone()));
+    }
+    if w(&["fig09", "fig10", "figA23", "figA24"]) {
+        traj_jobs.push((1.2, settings.initial.clone()));
+    }
+    if w(&["fig12", "fig13", "figA26", "figA27"]) {
+        traj_jobs.push((2.2, settings.initial.clone()));
+    }
+    let trajectories: Vec<TrajectoryPair> = par_map(
+        &traj_jobs,
+        |(mu, ic)| trajectory_pair(settings, *mu, 3.0, ic, settings.l2_time, settings.l2_dt),
+        &|d, t| progress("time series", d, t),
+    )
+    .into_iter()
+    .collect::<Result<_>>()?;
+    let mut sec_jobs: Vec<(f64, f64)> = Vec::new();
+    if w(&["fig11", "figA25"]) {
+        sec_jobs.push((1.2, 3.0));
+    }
+    if w(&["fig14", "figA28"]) {
+        sec_jobs.push((2.2, 3.0));
+    }
+    if w(&["fig21", "figA29"]) {
+        sec_jobs.push((1.2, 10.0));
+    }
+    let sections: Vec<SectionPair> = par_map(
+        &sec_jobs,
+        |(mu, k)| section_pair(settings, *mu, *k),
+        &|d, t| progress("sections", d, t),
+    )
+    .into_iter()
+    .collect::<Result<_>>()?;
+    let ki = if w(&["fig19", "fig20"]) {
+        ki_study(
+            settings,
+            &[
+                (1.114, settings.initial_1114.clone()),
+                (1.2, settings.initial.clone()),
+                (3.0, settings.initial.clone()),
+            ],
+            Some(3.0),
+            progress,
+        )
+    } else {
+        Vec::new()
+    };
+    let cmp_jobs: Vec<(f64, f64)> = vec![(1.2, 3.0), (2.2, 3.0), (1.2, 10.0)];
+    let comparisons = if settings.only.is_none() {
+        par_map(
+            &cmp_jobs,
+            |&(mu_bar, k_i)| {
+                let p = Parameters {
+                    mu_bar,
+                    k_i,
+                    ..settings.parameters
+                };
+                compare(
+                    &p,
+                    &settings.compare_settings(&settings.initial),
+                    &|_, _| {},
+                )
+                .map_err(|e| e.to_string())
+            },
+            &|d, t| progress("comparisons", d, t),
+        )
+    } else {
+        Vec::new()
+    };
+    let solver_check = if settings.only.is_none() {
+        solver_check(settings, progress)
+    } else {
+        Vec::new()
+    };
+    Ok(Reproduction {
+        settings: settings.clone(),
+        sweep_ki3,
+        sweep_ki10,
+        trajectories,
+        sections,
+        ki,
+        comparisons,
+        solver_check,
+    })
+}

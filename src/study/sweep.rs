@@ -1,0 +1,231 @@
+//! Parameter sweeps: a deterministic parallel map, and the cheap per-point
+//! analysis used by the paper's λ1 sweeps (Figs. 6, 15–18).
+
+use crate::analysis::{
+    detect_period, lyapunov_dimension, lyapunov_spectrum_observed, wrap_angle, ClassifySettings,
+    LyapunovSettings,
+};
+use crate::error::{Error, Result};
+use crate::integrate::{Solver, Tolerances};
+use crate::system::System;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
+use std::sync::atomic::{AtomicUsize, Ordering};
+
+/// Map `f` over `items` in parallel (rayon). The output is in input order and
+/// each item is computed independently, so results do not depend on the
+/// number of threads. `progress(done, total)` is called after each item.
+pub fn par_map<T: Sync, R: Send>(
+    items: &[T],
+    f: impl Fn(&T) -> R + Sync,
+    progress: &(dyn Fn(usize, usize) + Sync),
+) -> Vec<R> {
+    let done = AtomicUsize::new(0);
+    let total = items.len();
+    items
+        .par_iter()
+        .map(|item| {
+            let r = f(item);
+            progress(done.fetch_add(1, Ordering::Relaxed) + 1, total);
+            r
+        })
+        .collect()
+}
+
+/// Settings of the per-point analysis of a sweep.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PointSettings {
+    /// Integrator.
+    pub solver: Solver,
+    /// Tolerances.
+    pub tolerances: Tolerances,
+    /// Transient before measuring (rounded up to whole QR intervals).
+    pub transient: f64,
+    /// End of the run.
+    pub t_end: f64,
+    /// QR intervals per forcing period (Δτ = T / this); the interval ends that
+    /// fall on whole periods form the stroboscopic section.
+    pub intervals_per_period: usize,
+    /// Leading exponents computed (2 suffice for λ1 and for `d_L` with `j = 2`).
+    pub exponents: usize,
+    /// Blocks for standard errors.
+    pub blocks: usize,
+    /// Period detection.
+    pub classify: ClassifySettings,
+}
+
+impl Default for PointSettings {
+    fn default() -> Self {
+        PointSettings {
+            solver: Solver::Stiff,
+            tolerances: Tolerances::default(),
+            transient: 500.0,
+            t_end: 3000.0,
+            intervals_per_period: 8,
+            exponents: 2,
+            blocks: 10,
+            classify: ClassifySettings::default(),
+        }
+    }
+}
+
+/// What a sweep records at one parameter point for one system.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PointResult {
+    /// Leading state-space exponents, descending.
+    pub exponents: Vec<f64>,
+    /// Their standard errors.
+    pub exponents_stderr: Vec<f64>,
+    /// Kaplan–Yorke dimension of the extended spectrum `(λ1, 0, λ2)`, if `j = 2`
+    /// applies (`λ1 ≥ 0 > λ1 + λ2`) or the orbit is periodic (`d_L = 1`).
+    pub lyapunov_dimension: Option<f64>,
+    /// `"periodic"`, `"chaotic"` or `"undetermined"`.
+    pub classification: &'static str,
+    /// Period in forcing periods, if periodic.
+    pub period: Option<usize>,
+    /// Mean angular velocity of the first angle after the transient.
+    pub rotation: f64,
+    /// Section (θ wrapped, θ′) after the transient, one point per forcing period.
+    #[serde(skip)]
+    pub section: Vec<[f64; 2]>,
+    /// Full section points after the transient (angles wrapped).
+    #[serde(skip)]
+    pub section_full: Vec<Vec<f64>>,
+}
+
+/// Analyse one system at one parameter point: leading exponents, the section
+/// from the same run, period detection, classification and rotation.
+///
+/// Classification: periodic if the section repeats (`detect_period`); chaotic
+/// if not and `λ1 > 3σ` and `λ1 > 10⁻³`; undetermined otherwise.
+///
+/// # Errors
+/// Integration failures, bad settings.
+pub fn analyse_point<S: System>(
+    system: &S,
+    y0: &[f64],
+    settings: &PointSettings,
+) -> Result<PointResult> {
+    let period = system
+        .forcing_period()
+        .ok_or_else(|| Error::invalid("system", "unforced", "a periodically forced system"))?;
+    if settings.intervals_per_period == 0 {
+        return Err(Error::invalid("intervals_per_period", 0, "at least 1"));
+    }
+    let dt = period / settings.intervals_per_period as f64;
+    let transient_intervals = (settings.transient / dt).ceil();
+    // Align the transient to whole periods so the section starts on one.
+    let transient = (transient_intervals / settings.intervals_per_period as f64).ceil() * period;
+    let lyap = LyapunovSettings {
+        solver: settings.solver,
+        tolerances: settings.tolerances,
+        transient,
+        horizon: settings.t_end - transient,
+        renormalisation_interval: dt,
+        blocks: settings.blocks,
+        exponents: Some(settings.exponents),
+        history_points: 1,
+        ..LyapunovSettings::default()
+    };
+    let angles = system.angle_indices();
+    let mut unwrapped: Vec<(f64, Vec<f64>)> = Vec::new();
+    let per = settings.intervals_per_period;
+    let mut j = 0usize;
+    let l = lyapunov_spectrum_observed(system, 0.0, y0, &lyap, &mut |_| {}, &mut |t, y| {
+        j += 1;
+        if j % per == 0 && t >= transient - 0.5 * dt {
+            unwrapped.push((t, y.to_vec()));
+        }
+    })?;
+    let section_full: Vec<Vec<f64>> = unwrapped
+        .iter()
+        .map(|(_, y)| {
+            let mut p = y.clone();
+            for &a in &angles {
+                p[a] = wrap_angle(p[a]);
+            }
+            p
+        })
+        .collect();
+    let mut classify = settings.classify.clone();
+    classify.angle_components = angles.clone();
+    let detection = detect_period(&section_full, &classify)?;
+    let (l1, s1) = (l.exponents[0], l.exponents_stderr[0]);
+    let (classification, period_n) = match detection.period {
+        Some(n) => ("periodic", Some(n)),
+        None if l1 > classify.lambda_sigmas * s1 && l1 > classify.lambda_floor => ("chaotic", None),
+        None => ("undetermined", None),
+    };
+    let lyapunov_dimension = if period_n.is_some() {
+        Some(1.0)
+    } else if l.exponents.len() >= 2 && l1 >= 0.0 && l1 + l.exponents[1] < 0.0 {
+        lyapunov_dimension(&l.extended_exponents)
+            .ok()
+            .map(|d| d.value)
+    } else {
+        None
+    };
+    let a = angles.first().copied().unwrap_or(0);
+    let rotation = match (unwrapped.first(), unwrapped.last()) {
+        (Some((t0, y0)), Some((t1, y1))) if t1 > t0 => (y1[a] - y0[a]) / (t1 - t0),
+        _ => 0.0,
+    };
+    Ok(PointResult {
+        exponents: l.exponents,
+        exponents_stderr: l.exponents_stderr,
+        lyapunov_dimension,
+        classification,
+        period: period_n,
+        rotation,
+        section: section_full.iter().map(|p| [p[a], p[a + 1]]).collect(),
+        section_full,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::models::Parameters;
+
+    #[test]
+    fn par_map_keeps_order_and_is_thread_count_independent() {
+        let items: Vec<u64> = (0..100).collect();
+        let f = |x: &u64| x * x + 1;
+        let one = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .unwrap()
+            .install(|| par_map(&items, f, &|_, _| {}));
+        let two = rayon::ThreadPoolBuilder::new()
+            .num_threads(2)
+            .build()
+            .unwrap()
+            .install(|| par_map(&items, f, &|_, _| {}));
+        assert_eq!(one, two);
+        assert_eq!(one[7], 50);
+    }
+
+    #[test]
+    fn point_analysis_agrees_with_the_papers_cases() {
+        let s = PointSettings {
+            t_end: 2500.0,
+            ..PointSettings::default()
+        };
+        for (mu_bar, expect) in [(0.7, "periodic"), (1.2, "chaotic")] {
+            let p = Parameters {
+                mu_bar,
+                ..Parameters::default()
+            };
+            let r = analyse_point(&p.reference().unwrap(), &[0.0, 0.0], &s).unwrap();
+            let h = p.hybrid().unwrap();
+            let hr = analyse_point(&h, &h.initial_state(0.0, 0.0), &s).unwrap();
+            assert_eq!(r.classification, expect, "reference at {mu_bar}");
+            assert_eq!(hr.classification, expect, "hybrid at {mu_bar}");
+            assert!(r.section.len() >= 300);
+            if expect == "chaotic" {
+                let d = r.lyapunov_dimension.unwrap();
+                assert!(d > 2.0 && d < 3.0, "{d}");
+            }
+        }
+    }
+}
