@@ -477,14 +477,21 @@ pub fn numbers(rep: &Reproduction) -> Vec<NumberRow> {
         (2.2, 3.0, [0.3680, 2.810e-4, 0.2792]),
         (1.2, 10.0, [0.5722, 0.0919, 0.0332]),
     ];
-    for (c, (mu, k_i, p)) in rep.comparisons.iter().zip(paper) {
-        match c {
+    for (mu, k_i, p) in paper {
+        let Some(row) = rep
+            .comparisons
+            .iter()
+            .find(|c| (c.mu_bar - mu).abs() < 1e-9 && (c.k_i - k_i).abs() < 1e-9)
+        else {
+            continue;
+        };
+        match &row.result {
             Ok(c) => {
                 let (r, h) = (&c.reference, &c.hybrid);
-                let sig_l = ((r.exponents_stderr[0] / r.exponents[0]).powi(2)
-                    + (h.exponents_stderr[0] / r.exponents[0]).powi(2))
-                .sqrt()
-                    * (h.exponents[0] / r.exponents[0]).abs().max(1.0);
+                // First-order propagation of the block standard errors through Eq. 31.
+                let sig_l = ((h.exponents_stderr[0] / r.exponents[0]).powi(2)
+                    + (h.exponents[0] * r.exponents_stderr[0] / r.exponents[0].powi(2)).powi(2))
+                .sqrt();
                 let note = format!(
                     "λ1 = {:.4} ± {:.4}, λ̂1 = {:.4} ± {:.4}; dL = {:.4}, d̂L = {:.4}; ν = {}, ν̂ = {}; τ to {}, transient {}, initial state θ0 = {}, θ0′ = {}",
                     r.exponents[0],
@@ -537,16 +544,6 @@ fn opt(v: Option<f64>) -> String {
 /// The paper's claims (SPEC §5) with verdicts from our data.
 pub fn claims(rep: &Reproduction, frac: &ErrorFractions) -> Vec<Claim> {
     let mut out = Vec::new();
-    let class_at = |rows: &[SweepRow], mu: f64| -> Option<(&'static str, &'static str)> {
-        let r = rows
-            .iter()
-            .min_by(|a, b| (a.mu_bar - mu).abs().total_cmp(&(b.mu_bar - mu).abs()))?;
-        ((r.mu_bar - mu).abs() < 0.051).then_some(())?;
-        Some((
-            r.reference.as_ref().ok()?.classification,
-            r.hybrid.as_ref().ok()?.classification,
-        ))
-    };
     if !rep.sweep_ki3.is_empty() {
         let n = rep.sweep_ki3.len();
         let same = rep.sweep_ki3.iter().filter(|r| matches!((&r.reference, &r.hybrid), (Ok(a), Ok(b)) if a.classification == b.classification)).count();
@@ -558,45 +555,6 @@ pub fn claims(rep: &Reproduction, frac: &ErrorFractions) -> Vec<Claim> {
             verdict: if f > 0.6 && same < n { Verdict::Reproduced } else { Verdict::Differs },
             reason: "classification from the section of each point's run (periodic if it repeats, chaotic if λ1 > 3σ)".into(),
         });
-        for (mu, expect) in [
-            (0.7, "periodic"),
-            (2.6, "periodic"),
-            (1.2, "chaotic"),
-            (2.2, "chaotic"),
-        ] {
-            if let Some((a, b)) = class_at(&rep.sweep_ki3, mu) {
-                let ok = a == expect && b == expect;
-                out.push(Claim {
-                    claim: format!("μ̄ = {mu}: both {expect}"),
-                    paper: format!("both {expect}"),
-                    ours: format!("reference {a}, hybrid {b}"),
-                    verdict: if ok {
-                        Verdict::Reproduced
-                    } else {
-                        Verdict::Differs
-                    },
-                    reason: if ok {
-                        String::new()
-                    } else {
-                        "nearest sweep point; see Fig. 6".into()
-                    },
-                });
-            }
-        }
-        if let Some((a, b)) = class_at(&rep.sweep_ki3, 3.0) {
-            let ok = a == "periodic" && b == "chaotic";
-            out.push(Claim {
-                claim: "μ̄ = 3.0, Ki = 3: reference periodic, hybrid chaotic".into(),
-                paper: "reference periodic, hybrid chaotic".into(),
-                ours: format!("reference {a}, hybrid {b}"),
-                verdict: if ok {
-                    Verdict::Reproduced
-                } else {
-                    Verdict::Differs
-                },
-                reason: String::new(),
-            });
-        }
         let pct = |k: usize, n: usize| 100.0 * k as f64 / n.max(1) as f64;
         out.push(Claim {
             claim: "Fig. 15: about half of err_λ1 < 0.2 where both chaotic".into(),
@@ -768,24 +726,48 @@ pub fn claims(rep: &Reproduction, frac: &ErrorFractions) -> Vec<Claim> {
             });
         }
     }
-    for c in rep.comparisons.iter().flatten() {
-        out.push(Claim {
-            claim: format!(
-                "μ̄ = {}, Ki = {}: both chaotic (chaos metrics meaningful)",
-                c.parameters.mu_bar, c.parameters.k_i
-            ),
-            paper: "both chaotic".into(),
-            ours: format!(
-                "reference {}, hybrid {} (case {})",
-                c.reference.classification, c.hybrid.classification, c.case
-            ),
-            verdict: if c.case == "chaotic-chaotic" {
-                Verdict::Reproduced
-            } else {
-                Verdict::Differs
-            },
-            reason: String::new(),
-        });
+    for (mu, k_i, expect_r, expect_h) in [
+        (0.7, 3.0, "periodic", "periodic"),
+        (1.114, 3.0, "periodic", "periodic"),
+        (2.6, 3.0, "periodic", "periodic"),
+        (1.2, 3.0, "chaotic", "chaotic"),
+        (2.2, 3.0, "chaotic", "chaotic"),
+        (3.0, 3.0, "periodic", "chaotic"),
+        (1.2, 10.0, "chaotic", "chaotic"),
+    ] {
+        if let Some(c) = rep.comparison(mu, k_i) {
+            let ok = c.reference.classification == expect_r && c.hybrid.classification == expect_h;
+            let describe = |r: &crate::study::compare::SystemReport| {
+                format!(
+                    "{}{} (λ1 = {:.4} ± {:.4})",
+                    r.classification,
+                    r.period.map_or(String::new(), |n| format!(", n = {n}")),
+                    r.exponents[0],
+                    r.exponents_stderr[0]
+                )
+            };
+            out.push(Claim {
+                claim: format!("μ̄ = {mu}, Ki = {k_i}: reference {expect_r}, hybrid {expect_h}"),
+                paper: format!("reference {expect_r}, hybrid {expect_h}"),
+                ours: format!(
+                    "reference {}, hybrid {}",
+                    describe(&c.reference),
+                    describe(&c.hybrid)
+                ),
+                verdict: if ok {
+                    Verdict::Reproduced
+                } else {
+                    Verdict::Differs
+                },
+                reason: format!(
+                    "full comparison, τ to {}, transient {}, initial θ0 = {}, θ0′ = {}",
+                    c.settings.t_end,
+                    c.settings.transient,
+                    c.settings.initial.theta0,
+                    c.settings.initial.omega0
+                ),
+            });
+        }
     }
     out
 }

@@ -550,6 +550,29 @@ pub fn solver_check(
     )
 }
 
+/// A full comparison at one showcase point.
+#[derive(Debug, Clone, Serialize)]
+pub struct ComparisonRow {
+    /// μ̄.
+    pub mu_bar: f64,
+    /// Ki.
+    pub k_i: f64,
+    /// The comparison, or the failure.
+    pub result: std::result::Result<Comparison, String>,
+}
+
+impl Reproduction {
+    /// The comparison at (μ̄, Ki), if computed and successful.
+    pub fn comparison(&self, mu_bar: f64, k_i: f64) -> Option<&Comparison> {
+        self.comparisons
+            .iter()
+            .find(|c| (c.mu_bar - mu_bar).abs() < 1e-9 && (c.k_i - k_i).abs() < 1e-9)?
+            .result
+            .as_ref()
+            .ok()
+    }
+}
+
 /// Everything the reproduction computed (plain data; figures are built from it).
 #[derive(Debug, Clone, Serialize)]
 pub struct Reproduction {
@@ -565,8 +588,8 @@ pub struct Reproduction {
     pub sections: Vec<SectionPair>,
     /// Ki study (Figs. 19–20).
     pub ki: Vec<KiRow>,
-    /// Full comparisons at the paper's showcase points (numbers table).
-    pub comparisons: Vec<std::result::Result<Comparison, String>>,
+    /// Full comparisons at the paper's showcase points (numbers and claims).
+    pub comparisons: Vec<ComparisonRow>,
     /// DP5 cross-check.
     pub solver_check: Vec<std::result::Result<SolverCheck, String>>,
 }
@@ -656,22 +679,45 @@ pub fn reproduce(
     } else {
         Vec::new()
     };
-    let cmp_jobs: Vec<(f64, f64)> = vec![(1.2, 3.0), (2.2, 3.0), (1.2, 10.0)];
+    // The paper's showcase points, each compared in full at the paper's horizons.
+    let cmp_jobs: Vec<(f64, f64, InitialState)> = [
+        (0.7, 3.0),
+        (1.114, 3.0),
+        (1.2, 3.0),
+        (2.2, 3.0),
+        (2.6, 3.0),
+        (3.0, 3.0),
+        (1.2, 10.0),
+    ]
+    .into_iter()
+    .map(|(m, k)| {
+        (
+            m,
+            k,
+            if m == 1.114 {
+                settings.initial_1114.clone()
+            } else {
+                settings.initial.clone()
+            },
+        )
+    })
+    .collect();
     let comparisons = if settings.only.is_none() {
         par_map(
             &cmp_jobs,
-            |&(mu_bar, k_i)| {
+            |(mu_bar, k_i, initial)| {
                 let p = Parameters {
-                    mu_bar,
-                    k_i,
+                    mu_bar: *mu_bar,
+                    k_i: *k_i,
                     ..settings.parameters
                 };
-                compare(
-                    &p,
-                    &settings.compare_settings(&settings.initial),
-                    &|_, _| {},
-                )
-                .map_err(|e| e.to_string())
+                let result = compare(&p, &settings.compare_settings(initial), &|_, _| {})
+                    .map_err(|e| e.to_string());
+                ComparisonRow {
+                    mu_bar: *mu_bar,
+                    k_i: *k_i,
+                    result,
+                }
             },
             &|d, t| progress("comparisons", d, t),
         )
