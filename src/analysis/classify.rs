@@ -204,7 +204,7 @@ pub fn detect_period<P: AsRef<[f64]>>(
         let worst = (len - comparisons..len)
             .map(|k| distance(section[k].as_ref(), section[k - n].as_ref(), angles))
             .fold(0.0, f64::max);
-        if best.map_or(true, |(_, d, _)| worst < d) {
+        if best.is_none_or(|(_, d, _)| worst < d) {
             best = Some((n, worst, comparisons));
         }
         if worst <= settings.tolerance {
