@@ -176,6 +176,11 @@ impl Report {
     }
 }
 
+/// After the page has loaded, record on `<body>` how many images decoded
+/// (`data-images-ok`) and how many did not (`data-images-broken`), so a
+/// headless browser's DOM dump shows whether the report renders completely.
+const IMAGE_CHECK: &str = "<script id=\"image-check\">window.addEventListener('load', function () {\n  var ok = 0, broken = 0;\n  document.querySelectorAll('img').forEach(function (i) { if (i.complete && i.naturalWidth > 0) { ok++; } else { broken++; } });\n  document.body.setAttribute('data-images-ok', ok);\n  document.body.setAttribute('data-images-broken', broken);\n});</script>\n";
+
 /// Write `DIR/report.html` atomically and return its path.
 ///
 /// # Errors
@@ -517,7 +522,7 @@ fn html_string(report: &Report, dir: &Path) -> std::result::Result<String, Strin
     }
     let _ = write!(
         h,
-        "</section>\n<footer>Written by hybridsim {}.</footer>\n</main>\n</body>\n</html>\n",
+        "</section>\n<footer>Written by hybridsim {}.</footer>\n</main>\n{IMAGE_CHECK}</body>\n</html>\n",
         env!("CARGO_PKG_VERSION")
     );
     Ok(h)

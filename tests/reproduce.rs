@@ -1,0 +1,178 @@
+//! End-to-end test of `hybridsim reproduce --quick`: every figure's files, the
+//! data's shape, the paper's classifications, and the report in a real browser.
+
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::sync::OnceLock;
+
+/// Run the quick reproduction once for all tests of this file.
+fn output_dir() -> &'static Path {
+    static DIR: OnceLock<(tempfile::TempDir, PathBuf)> = OnceLock::new();
+    &DIR.get_or_init(|| {
+        let dir = tempfile::tempdir().unwrap();
+        let out = dir.path().join("out");
+        let o = Command::new(env!("CARGO_BIN_EXE_hybridsim"))
+            .args(["reproduce", "--quick", "--out", out.to_str().unwrap()])
+            .output()
+            .unwrap();
+        assert!(
+            o.status.success(),
+            "reproduce failed: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        (dir, out)
+    })
+    .1
+}
+
+const FIGURES: [&str; 24] = [
+    "fig06", "fig07", "fig08", "fig09", "fig10", "fig11", "fig12", "fig13", "fig14", "fig15",
+    "fig16", "fig17", "fig18", "fig19", "fig20", "fig21", "figA22", "figA23", "figA24", "figA25",
+    "figA26", "figA27", "figA28", "figA29",
+];
+
+#[test]
+fn every_figure_has_csv_svg_and_png_with_finite_data() {
+    let out = output_dir();
+    for id in FIGURES {
+        for ext in ["csv", "svg", "png"] {
+            let p = out.join(format!("{id}.{ext}"));
+            assert!(
+                p.metadata().map(|m| m.len() > 100).unwrap_or(false),
+                "{} missing or empty",
+                p.display()
+            );
+        }
+        let csv = std::fs::read_to_string(out.join(format!("{id}.csv"))).unwrap();
+        let mut lines = csv.lines();
+        assert_eq!(lines.next(), Some("panel,series,x,y"), "{id}");
+        let mut rows = 0;
+        for line in lines {
+            let fields: Vec<&str> = line.rsplitn(3, ',').collect();
+            let (y, x) = (
+                fields[0].parse::<f64>().unwrap(),
+                fields[1].parse::<f64>().unwrap(),
+            );
+            assert!(x.is_finite() && y.is_finite(), "{id}: {line}");
+            rows += 1;
+        }
+        // Fig. 17 may be empty at the quick horizon (too few section points for ν).
+        assert!(rows > 0 || id == "fig17", "{id} has no data");
+        let png = std::fs::read(out.join(format!("{id}.png"))).unwrap();
+        assert_eq!(&png[1..4], b"PNG");
+    }
+}
+
+#[test]
+fn the_papers_cases_are_classified_as_in_the_paper() {
+    let results: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(output_dir().join("results.json")).unwrap())
+            .unwrap();
+    let find = |mu: f64, k_i: f64| {
+        results["comparisons"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|c| {
+                (c["mu_bar"].as_f64().unwrap() - mu).abs() < 1e-9
+                    && (c["k_i"].as_f64().unwrap() - k_i).abs() < 1e-9
+            })
+            .unwrap()["result"]["Ok"]
+            .clone()
+    };
+    for (mu, r, h) in [
+        (0.7, "periodic", "periodic"),
+        (1.2, "chaotic", "chaotic"),
+        (2.2, "chaotic", "chaotic"),
+        (3.0, "periodic", "chaotic"),
+    ] {
+        let c = find(mu, 3.0);
+        assert_eq!(c["reference"]["classification"], r, "reference at μ̄ = {mu}");
+        assert_eq!(c["hybrid"]["classification"], h, "hybrid at μ̄ = {mu}");
+    }
+    // The Ki study, μ̄ = 3.0: the hybrid is chaotic at Ki = 3 and periodic by Ki = 6.
+    let ki = results["ki"].as_array().unwrap();
+    let class = |k: f64| {
+        ki.iter()
+            .find(|r| r["mu_bar"] == 3.0 && r["k_i"] == k)
+            .unwrap()["hybrid_classification"]
+            .clone()
+    };
+    assert_eq!(class(3.0), "chaotic");
+    assert_eq!(class(6.0), "periodic");
+    // Every sweep row carries both systems' exponents or a recorded failure.
+    for row in results["sweep_ki3"].as_array().unwrap() {
+        for sys in ["reference", "hybrid"] {
+            let r = &row[sys];
+            assert!(r.get("Ok").is_some() || r.get("Err").is_some(), "{row}");
+        }
+    }
+}
+
+#[test]
+fn the_report_renders_in_a_headless_browser_with_every_image() {
+    let out = output_dir();
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    assert!(
+        !html.contains("http://") && !html.contains("https://"),
+        "the report must not reference the network"
+    );
+    for id in FIGURES {
+        assert!(
+            html.contains(&format!("id=\"fig-{id}\"")),
+            "{id} missing from the report"
+        );
+    }
+    let chromium = ["chromium", "chromium-browser"].into_iter().find(|c| {
+        Command::new(c)
+            .arg("--version")
+            .output()
+            .is_ok_and(|o| o.status.success())
+    });
+    let Some(chromium) = chromium else {
+        // CI installs Chromium (see .ci/run); elsewhere the browser half is optional.
+        assert!(
+            std::env::var_os("CI").is_none(),
+            "CI must have chromium for the browser test"
+        );
+        eprintln!("chromium not found: skipping the browser half of this test");
+        return;
+    };
+    let profile = tempfile::tempdir().unwrap();
+    let o = Command::new(chromium)
+        .args([
+            "--headless",
+            "--no-sandbox",
+            "--disable-gpu",
+            "--disable-quic",
+            "--no-first-run",
+            "--disable-background-networking",
+            "--disable-component-update",
+            "--disable-sync",
+            // Any request that tried to leave the machine would fail to resolve.
+            "--host-resolver-rules=MAP * ~NOTFOUND",
+            &format!("--user-data-dir={}", profile.path().display()),
+            "--virtual-time-budget=5000",
+            "--dump-dom",
+        ])
+        .arg(format!("file://{}", out.join("report.html").display()))
+        .output()
+        .unwrap();
+    let dom = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        o.status.success() && dom.contains("</html>"),
+        "chromium failed: {}",
+        String::from_utf8_lossy(&o.stderr)
+    );
+    let attr = |name: &str| -> usize {
+        let key = format!("{name}=\"");
+        let start = dom
+            .find(&key)
+            .unwrap_or_else(|| panic!("{name} not set: the page did not finish loading"))
+            + key.len();
+        dom[start..].split('"').next().unwrap().parse().unwrap()
+    };
+    assert_eq!(attr("data-images-broken"), 0);
+    assert_eq!(attr("data-images-ok"), html.matches("<img ").count());
+    assert!(attr("data-images-ok") >= FIGURES.len());
+}
