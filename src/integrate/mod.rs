@@ -18,6 +18,8 @@ pub mod explicit_rk;
 pub mod rosenbrock;
 pub mod rosenbrock_tableau;
 pub mod tableau;
+#[cfg(test)]
+mod tests_hybrid;
 
 use crate::error::IntegrationError;
 use crate::system::System;

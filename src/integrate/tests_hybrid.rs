@@ -1,0 +1,229 @@
+//! Integrator tests on the paper's hybrid pendulum (the model proper, from
+//! `models/`): DP5 against Rodas5P in units of the tolerance, the limit of a
+//! tight interface, and frozen step/evaluation counts.
+
+use super::{
+    integrate_to, make_stepper, sample_at, uniform_times, Solver, StepStats, StepperOptions,
+    Tolerances, Trajectory,
+};
+use crate::models::{HybridPendulum, Interface, Parameters};
+use crate::system::System;
+
+fn options(tol: f64) -> StepperOptions {
+    StepperOptions {
+        tolerances: Tolerances {
+            rtol: tol,
+            atol: tol,
+        },
+        ..StepperOptions::default()
+    }
+}
+
+fn hybrid(mu_bar: f64) -> HybridPendulum {
+    Parameters {
+        mu_bar,
+        ..Parameters::default()
+    }
+    .hybrid()
+    .unwrap()
+}
+
+fn sample<S: System>(sys: &S, y0: &[f64], solver: Solver, tol: f64, times: &[f64]) -> Trajectory {
+    let mut st = make_stepper(solver, sys, times[0], y0, &[], options(tol)).unwrap();
+    sample_at(st.as_mut(), times).unwrap()
+}
+
+/// `max_{samples} |a_i − b_i| / (atol + rtol |b_i|)` for each component `i`
+/// (b is the reference).
+fn error_in_tolerance_units(a: &Trajectory, b: &Trajectory, tol: f64) -> Vec<f64> {
+    let mut out = vec![0.0_f64; a.dim];
+    for ((_, x), (_, y)) in a.iter().zip(b.iter()) {
+        for i in 0..a.dim {
+            out[i] = out[i].max((x[i] - y[i]).abs() / (tol + tol * y[i].abs()));
+        }
+    }
+    out
+}
+
+#[test]
+fn stiff_and_dp5_agree_on_hybrid_in_tolerance_units() {
+    // μ̄ = 0.7 (periodic), τ ∈ [0, 200] sampled every 1 (dense output),
+    // rtol = atol = 1e-8, against a DP5 reference at 1e-11; errors per
+    // component in units of atol + rtol |y|.
+    //
+    // Slow states (θc, θc', θp, θp'): measured ≤ 0.005 (DP5) and ≤ 0.008
+    // (Rodas5P); bound 0.05 — after 200 time units the global error must stay
+    // a small fraction of the local tolerance on this stable orbit. A wrong
+    // stage coefficient, a stale Jacobian or a mis-ordered error estimate
+    // breaks it by orders of magnitude.
+    //
+    // θp'' (the stiff interface mode, relaxation time 1/2365): its global error
+    // is its last local error, so it sits at the tolerance itself — measured 1.6
+    // (DP5) and 1.5 (Rodas5P). Bound √5: the RMS norm over 5 components accepts
+    // a step whose error lies in one component of at most √5 tolerance units.
+    const SLOW_BOUND: f64 = 0.05;
+    let stiff_bound = 5f64.sqrt();
+    let sys = hybrid(0.7);
+    let y0 = sys.initial_state(0.0, 0.0);
+    let times = uniform_times(0.0, 200.0, 1.0).unwrap();
+    let reference = sample(&sys, &y0, Solver::Dp5, 1e-11, &times);
+    let dp5 = sample(&sys, &y0, Solver::Dp5, 1e-8, &times);
+    let stiff = sample(&sys, &y0, Solver::Stiff, 1e-8, &times);
+    let e_dp5 = error_in_tolerance_units(&dp5, &reference, 1e-8);
+    let e_stiff = error_in_tolerance_units(&stiff, &reference, 1e-8);
+    let e_mutual = error_in_tolerance_units(&stiff, &dp5, 1e-8);
+    let stiff_ref = error_in_tolerance_units(
+        &sample(&sys, &y0, Solver::Stiff, 1e-11, &times),
+        &reference,
+        1e-8,
+    );
+    eprintln!("tolerance units per component (θc, θc', θp, θp', θp''):");
+    eprintln!("  DP5 1e-8 vs ref      {e_dp5:?}");
+    eprintln!("  Rodas5P 1e-8 vs ref  {e_stiff:?}");
+    eprintln!("  Rodas5P vs DP5       {e_mutual:?}");
+    eprintln!("  Rodas5P 1e-11 vs ref {stiff_ref:?}");
+    let check = |name: &str, e: &[f64], factor: f64| {
+        for (i, &v) in e.iter().enumerate() {
+            let bound = factor * if i < 4 { SLOW_BOUND } else { stiff_bound };
+            assert!(v < bound, "{name}, component {i}: {v} ≥ {bound} ({e:?})");
+        }
+    };
+    check("DP5", &e_dp5, 1.0);
+    check("Rodas5P", &e_stiff, 1.0);
+    // The two solvers' errors add at worst.
+    check("Rodas5P vs DP5", &e_mutual, 2.0);
+    // The comparison is not vacuous: the reference agrees with an independent
+    // Rodas5P reference at 1e-11 to a small fraction of the 1e-8 tolerance.
+    assert!(stiff_ref.iter().all(|&v| v < 0.01), "{stiff_ref:?}");
+}
+/// Largest deviation of the hybrid from the reference on `times`:
+/// `max(|θc − θ|, |θp − θ|, |θc' − θ'|, |θp' − θ'|)`.
+fn hybrid_reference_deviation(k_p: f64, k_i: f64, times: &[f64]) -> f64 {
+    let p = Parameters {
+        mu_bar: 0.7,
+        k_p,
+        k_i,
+        ..Parameters::default()
+    };
+    let interface = Interface::paper(p.m_a, p.gamma_a, p.k_a, k_p, k_i)
+        .unwrap_or_else(|e| panic!("Kp = {k_p}, Ki = {k_i} must be Hurwitz: {e}"));
+    assert!(interface.poles().iter().all(|s| s.re < 0.0));
+    let hyb = p.hybrid().unwrap();
+    let reference = p.reference().unwrap();
+    let h = sample(
+        &hyb,
+        &hyb.initial_state(0.0, 0.0),
+        Solver::Stiff,
+        1e-9,
+        times,
+    );
+    let r = sample(&reference, &[0.0, 0.0], Solver::Stiff, 1e-9, times);
+    h.iter()
+        .zip(r.iter())
+        .map(|((_, x), (_, y))| {
+            [x[0] - y[0], x[2] - y[0], x[1] - y[1], x[3] - y[1]]
+                .iter()
+                .fold(0.0_f64, |m, d| m.max(d.abs()))
+        })
+        .fold(0.0, f64::max)
+}
+
+/// `|T(iΩ) − 1|` at the forcing frequency Ω = 1 for the paper's interface with gains `(Kp, Ki)`.
+fn interface_error(k_p: f64, k_i: f64) -> f64 {
+    let t = Interface::paper(0.5, 25.0, 12.5, k_p, k_i)
+        .unwrap()
+        .closed_loop()
+        .eval(num_complex::Complex64::new(0.0, 1.0));
+    (t - 1.0).norm()
+}
+
+#[test]
+fn tight_interface_makes_hybrid_approach_reference() {
+    // θp = T(s) θc with T − 1 = −s (Ma s² + γa s + Ka)/Dp(s): at the forcing
+    // frequency |T(i) − 1| ≈ 0.09, 9e-3, 9e-4, 9e-5 for (Kp, Ki) = (10, 3),
+    // (100, 30), (1000, 300), (10⁴, 3000) — the interface error falls like 1/Kp.
+    // On a stable periodic orbit (μ̄ = 0.7) the hybrid is a small perturbation
+    // of the reference, so its deviation (max over τ ∈ [0, 100] of |θc − θ|,
+    // |θp − θ|, |θc' − θ'|, |θp' − θ'|) must fall in proportion. Rodas5P is
+    // L-stable, so the fast interface pole (≈ −2.3e6 at Kp = 10⁴) costs it
+    // nothing; DP5 would need ≈ 10⁸ steps.
+    //
+    // Required: (i) monotone, at least 3× per decade of gain (measured ≈ 9–10×);
+    // (ii) first order: the sensitivity deviation / |T(i) − 1| is the same for
+    // all four loops within 10 % (measured 7.46 ± 0.3 %; a regime change, e.g.
+    // landing on another attractor, breaks it); (iii) the tightest loop is within 1e-3 rad
+    // (0.06°) of the reference, against O(1) swings of the pendulum.
+    let times = uniform_times(0.0, 100.0, 0.25).unwrap();
+    let gains = [(10.0, 3.0), (100.0, 30.0), (1000.0, 300.0), (1e4, 3000.0)];
+    let deviations: Vec<f64> = gains
+        .iter()
+        .map(|&(k_p, k_i)| hybrid_reference_deviation(k_p, k_i, &times))
+        .collect();
+    let sensitivities: Vec<f64> = gains
+        .iter()
+        .zip(&deviations)
+        .map(|(&(k_p, k_i), d)| d / interface_error(k_p, k_i))
+        .collect();
+    eprintln!("gains {gains:?}\n  deviations {deviations:?}\n  sensitivities {sensitivities:?}");
+    for w in deviations.windows(2) {
+        assert!(w[1] < w[0] / 3.0, "not shrinking: {deviations:?}");
+    }
+    let (lo, hi) = sensitivities
+        .iter()
+        .fold((f64::INFINITY, 0.0_f64), |(lo, hi), &s| {
+            (lo.min(s), hi.max(s))
+        });
+    assert!(hi / lo < 1.1, "not first order: {sensitivities:?}");
+    assert!(deviations[3] < 1e-3, "final deviation {deviations:?}");
+}
+
+/// Work of one run of `solver` on the hybrid at μ̄ = 0.7 over τ ∈ [0, 100], tol 1e-7.
+fn work_snapshot(solver: Solver) -> StepStats {
+    let sys = hybrid(0.7);
+    let mut st = make_stepper(
+        solver,
+        &sys,
+        0.0,
+        &sys.initial_state(0.0, 0.0),
+        &[],
+        options(1e-7),
+    )
+    .unwrap();
+    integrate_to(st.as_mut(), 100.0).unwrap();
+    st.stats()
+}
+
+// Snapshots of step control: any change to the controller, error norm,
+// initial step or tableau shows here. Update the numbers deliberately (and say
+// why in the commit); a change of a few steps can also come from a different
+// platform libm (sin/cos) and is harmless.
+
+#[test]
+fn rodas5p_work_snapshot_hybrid_mu_0_7() {
+    assert_eq!(
+        work_snapshot(Solver::Stiff),
+        StepStats {
+            accepted: 3468,
+            rejected: 155,
+            rhs_evals: 28830,
+            jacobian_evals: 3468,
+            factorizations: 3623,
+            linear_solves: 28984,
+        }
+    );
+}
+
+#[test]
+fn dp5_work_snapshot_hybrid_mu_0_7() {
+    assert_eq!(
+        work_snapshot(Solver::Dp5),
+        StepStats {
+            accepted: 89219,
+            rejected: 89,
+            rhs_evals: 535850,
+            jacobian_evals: 0,
+            factorizations: 0,
+            linear_solves: 0,
+        }
+    );
+}
