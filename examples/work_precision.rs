@@ -497,6 +497,25 @@ fn main() {
                 false,
             );
         }
+        let _ = writeln!(
+            md,
+            "\n**DP5 (default norm) against Rodas5P with θp'' out of the norm (s = 1e8)**"
+        );
+        let weighted = &wpts[weight_scales.len() - 1];
+        equal_accuracy(
+            &mut md,
+            ("DP5", &pts[0], true),
+            ("Rodas5P s = 1e8", weighted),
+            floor,
+            false,
+        );
+        equal_accuracy(
+            &mut md,
+            ("Rodas5P s = 1e8", weighted, false),
+            ("DP5", &pts[0]),
+            floor,
+            true,
+        );
         let configs = [(Solver::Dp5, 1e8)];
         let dpts = measure(&sys, &configs, &tols, &reference, t_acc, t_work, reps);
         table(&mut md, "DP5, s = 1e8", &dpts[0]);
