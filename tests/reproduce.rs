@@ -56,8 +56,7 @@ fn every_figure_has_csv_svg_and_png_with_finite_data() {
             assert!(x.is_finite() && y.is_finite(), "{id}: {line}");
             rows += 1;
         }
-        // Fig. 17 may be empty at the quick horizon (too few section points for ν).
-        assert!(rows > 0 || id == "fig17", "{id} has no data");
+        assert!(rows > 0, "{id} has no data");
         let png = std::fs::read(out.join(format!("{id}.png"))).unwrap();
         assert_eq!(&png[1..4], b"PNG");
     }

@@ -105,7 +105,8 @@ impl ReproduceSettings {
                 transient: 300.0,
                 ..PointSettings::default()
             },
-            section_t_end: 3000.0,
+            // ~1000 section points: the fewest that give ν a decade of scaling.
+            section_t_end: 6500.0,
             transient: 300.0,
             l2_dt: 0.02,
             k_i_values: vec![1.0, 2.0, 3.0, 4.0, 6.0, 8.0, 10.0, 14.0, 20.0],
