@@ -1099,6 +1099,51 @@ mod tests {
         }
     }
 
+    /// Unforced van der Pol oscillator `x'' − μ(1 − x²)x' + x = 0`: an autonomous limit cycle.
+    struct VanDerPol(f64);
+
+    impl System for VanDerPol {
+        fn dim(&self) -> usize {
+            2
+        }
+        fn rhs(&self, _t: f64, y: &[f64], d: &mut [f64]) {
+            d[0] = y[1];
+            d[1] = self.0 * (1.0 - y[0] * y[0]) * y[1] - y[0];
+        }
+        fn jacobian(&self, _t: f64, y: &[f64], j: &mut [f64]) {
+            j.copy_from_slice(&[
+                0.0,
+                1.0,
+                -2.0 * self.0 * y[0] * y[1] - 1.0,
+                self.0 * (1.0 - y[0] * y[0]),
+            ]);
+        }
+        fn state_names(&self) -> Vec<String> {
+            vec!["x".into(), "v".into()]
+        }
+    }
+
+    #[test]
+    fn autonomous_limit_cycle_has_a_zero_exponent_within_its_error() {
+        // An autonomous periodic orbit has one exactly-zero exponent (along the
+        // flow); the other is the orbit's mean contraction, negative.
+        let s = LyapunovSettings {
+            transient: 100.0,
+            horizon: 2000.0,
+            blocks: 20,
+            ..short(QrMethod::Discrete, Solver::Stiff)
+        };
+        let l = lyapunov_spectrum(&VanDerPol(1.0), 0.0, &[2.0, 0.0], &s).unwrap();
+        assert!(
+            l.exponents[0].abs() < (3.0 * l.exponents_stderr[0]).max(2e-3),
+            "{:?} ± {:?}",
+            l.exponents,
+            l.exponents_stderr
+        );
+        assert!(l.exponents[1] < -0.5, "{:?}", l.exponents);
+        assert!(!l.extended_with_time);
+    }
+
     #[test]
     fn bad_settings_are_rejected() {
         let sys = Lorenz::default();
