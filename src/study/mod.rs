@@ -1,4 +1,5 @@
 //! Studies: simulations, sweeps and the paper's figures.
 
+pub mod basin;
 pub mod compare;
 pub mod simulate;

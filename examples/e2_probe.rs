@@ -1,0 +1,23 @@
+//! Probe: labels and E2(1000), E2h(1000) at given initial states (development aid).
+//! usage: e2_probe MU th0 om0 [th0 om0 ...]
+use hybridsim::models::Parameters;
+use hybridsim::study::basin::{attractor_of, BasinSettings};
+use hybridsim::study::compare::{l2_errors, CompareSettings};
+use hybridsim::study::simulate::InitialState;
+use rayon::prelude::*;
+fn main() {
+    let a: Vec<f64> = std::env::args().skip(1).map(|s| s.parse().unwrap()).collect();
+    let p = Parameters { mu_bar: a[0], ..Parameters::default() };
+    let s = BasinSettings::default();
+    let r = p.reference().unwrap();
+    let h = p.hybrid().unwrap();
+    let states: Vec<(f64, f64)> = a[1..].chunks(2).map(|c| (c[0], c[1])).collect();
+    let rows: Vec<String> = states.par_iter().map(|&(th, om)| {
+        let x = attractor_of(&r, &[th, om], &s).unwrap();
+        let y = attractor_of(&h, &h.initial_state(th, om), &s).unwrap();
+        let cs = CompareSettings { initial: InitialState { theta0: th, omega0: om, hybrid: None }, ..CompareSettings::default() };
+        let (e2, e2h) = l2_errors(&p, &cs).unwrap();
+        format!("| ({th:.4}, {om:.4}) | {} ({:+.3}) | {} ({:+.3}) | {:.4} | {:.4} |", x.label(), x.turns_per_period, y.label(), y.turns_per_period, e2.last().unwrap(), e2h.last().unwrap())
+    }).collect();
+    for r in rows { println!("{r}"); }
+}
