@@ -508,6 +508,14 @@ pub fn basin_map(
     })
 }
 
+/// Initial state `(θ0, θ0′) = (−π/2, 0)` — released from rest at the horizontal —
+/// at which, for μ̄ = 1.114 and the baseline parameters, the reference and the
+/// hybrid settle on periodic rotations in opposite directions (reference
+/// period-4 `+`, hybrid period-2 `−`) and `E2(1000) ≈ 1.32`, the paper's
+/// Section 4.1 case (E2 → ≈ 1.3). The basins are finely interleaved: states
+/// 0.1 away can land either way, so this is a reproducible choice, not a generic one.
+pub const RECOMMENDED_1114: (f64, f64) = (-std::f64::consts::FRAC_PI_2, 0.0);
+
 /// A short λ1 estimate to back a "chaotic" label at one initial state: the top
 /// state-space exponent after the basin transient, over `horizon` time units,
 /// with its block standard error. A value several standard errors above 0
@@ -671,4 +679,34 @@ mod tests {
             }
         }
     }
+
+    /// The paper's μ̄ = 1.114 case (Section 4.1, Figs 7–8): the hybrid rotates
+    /// opposite to the reference and E2 → ≈ 1.3. From rest at the horizontal,
+    /// [`RECOMMENDED_1114`], both are periodic rotations in opposite directions
+    /// (the same with Rodas5P at 1e-7…1e-9 and DP5 at 1e-7), while the project's
+    /// default zero state rotates both the same way (E2 ≈ 0.29).
+    #[test]
+    fn paper_1114_opposite_rotation_from_rest_at_the_horizontal() {
+        let p = at(1.114);
+        let (theta0, omega0) = RECOMMENDED_1114;
+        let s = BasinSettings::default();
+        let (r, h) = (p.reference().unwrap(), p.hybrid().unwrap());
+        let a_ref = attractor_of(&r, &[theta0, omega0], &s).unwrap();
+        let a_hyb = attractor_of(&h, &h.initial_state(theta0, omega0), &s).unwrap();
+        assert!(a_ref.is_periodic() && a_hyb.is_periodic(), "{a_ref:?} {a_hyb:?}");
+        assert!(a_ref.direction.opposite(a_hyb.direction), "{a_ref:?} {a_hyb:?}");
+        let settings = CompareSettings {
+            initial: InitialState {
+                theta0,
+                omega0,
+                hybrid: None,
+            },
+            ..CompareSettings::default()
+        };
+        let (e2, e2h) = l2_errors(&p, &settings).unwrap();
+        let (e2, e2h) = (e2.last().unwrap(), e2h.last().unwrap());
+        assert!(e2 > 1.0 && e2 < 1.6, "E2(1000) = {e2}");
+        assert!(e2h < 0.5, "E2h(1000) = {e2h}");
+    }
 }
+
