@@ -97,7 +97,7 @@ pub fn comparison_table(c: &Comparison) -> String {
         .max()
         .unwrap_or(0)
         .max(9);
-    let _ = writeln!(out, "  {:<w0$}   {:<w1$}   {}", "", "reference", "hybrid");
+    let _ = writeln!(out, "  {:<w0$}   {:<w1$}   hybrid", "", "reference");
     for (a, b, c2) in &rows {
         let _ = writeln!(out, "  {a:<w0$}   {b:<w1$}   {c2}");
     }

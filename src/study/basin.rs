@@ -582,15 +582,20 @@ mod tests {
 
     #[test]
     fn labels_are_compact() {
-        let a = |kind, direction| Attractor {
-            kind,
-            direction,
-            turns_per_period: 0.0,
-            recurrence_distance: None,
-        }
-        .label();
+        let a = |kind, direction| {
+            Attractor {
+                kind,
+                direction,
+                turns_per_period: 0.0,
+                recurrence_distance: None,
+            }
+            .label()
+        };
         assert_eq!(
-            a(AttractorKind::Periodic { n: 1 }, Direction::CounterClockwise),
+            a(
+                AttractorKind::Periodic { n: 1 },
+                Direction::CounterClockwise
+            ),
             "P1 +"
         );
         assert_eq!(
@@ -630,8 +635,16 @@ mod tests {
         let share = |f: &dyn Fn(&BasinCell) -> bool| {
             one.cells.iter().filter(|c| f(c)).count() as f64 / 25.0
         };
-        assert!(share(&|c| p1(&c.reference)) > 0.5, "{:?}", one.pair_fractions());
-        assert!(share(&|c| p1(&c.hybrid)) > 0.5, "{:?}", one.pair_fractions());
+        assert!(
+            share(&|c| p1(&c.reference)) > 0.5,
+            "{:?}",
+            one.pair_fractions()
+        );
+        assert!(
+            share(&|c| p1(&c.hybrid)) > 0.5,
+            "{:?}",
+            one.pair_fractions()
+        );
         let json = serde_json::to_value(&one).unwrap();
         assert_eq!(json["cells"][0]["reference"]["kind"], "periodic");
         assert_eq!(json["settings"]["n_theta"], 5);
@@ -667,7 +680,12 @@ mod tests {
             let a_hyb = attractor_of(&h, &h.initial_state(0.0, 0.0), &s).unwrap();
             for (a, rep) in [(&a_ref, &c.reference), (&a_hyb, &c.hybrid)] {
                 assert_eq!(rep.classification, "periodic", "μ̄ = {mu_bar}");
-                assert_eq!(a.kind, AttractorKind::Periodic { n: rep.period.unwrap() });
+                assert_eq!(
+                    a.kind,
+                    AttractorKind::Periodic {
+                        n: rep.period.unwrap()
+                    }
+                );
                 let expected = if rep.rotation > 0.1 {
                     Direction::CounterClockwise
                 } else if rep.rotation < -0.1 {
@@ -693,8 +711,14 @@ mod tests {
         let (r, h) = (p.reference().unwrap(), p.hybrid().unwrap());
         let a_ref = attractor_of(&r, &[theta0, omega0], &s).unwrap();
         let a_hyb = attractor_of(&h, &h.initial_state(theta0, omega0), &s).unwrap();
-        assert!(a_ref.is_periodic() && a_hyb.is_periodic(), "{a_ref:?} {a_hyb:?}");
-        assert!(a_ref.direction.opposite(a_hyb.direction), "{a_ref:?} {a_hyb:?}");
+        assert!(
+            a_ref.is_periodic() && a_hyb.is_periodic(),
+            "{a_ref:?} {a_hyb:?}"
+        );
+        assert!(
+            a_ref.direction.opposite(a_hyb.direction),
+            "{a_ref:?} {a_hyb:?}"
+        );
         let settings = CompareSettings {
             initial: InitialState {
                 theta0,
@@ -708,5 +732,22 @@ mod tests {
         assert!(e2 > 1.0 && e2 < 1.6, "E2(1000) = {e2}");
         assert!(e2h < 0.5, "E2h(1000) = {e2h}");
     }
-}
 
+    /// A "chaotic" (non-periodic at this horizon) label at μ̄ = 1.2 is backed by a
+    /// short λ1 estimate well above zero, and a period-1 label at μ̄ = 0.7 by a negative one.
+    #[test]
+    fn short_lambda_confirms_the_cheap_labels() {
+        let s = BasinSettings::default();
+        for (mu_bar, chaotic) in [(1.2, true), (0.7, false)] {
+            let r = at(mu_bar).reference().unwrap();
+            let a = attractor_of(&r, &[0.0, 0.0], &s).unwrap();
+            assert_eq!(a.kind == AttractorKind::Chaotic, chaotic, "{a:?}");
+            let l = confirm_chaos(&r, &[0.0, 0.0], &s, 2000.0).unwrap();
+            if chaotic {
+                assert!(l.value > 0.05 && l.value > 3.0 * l.stderr, "{l:?}");
+            } else {
+                assert!(l.value < -0.05, "{l:?}");
+            }
+        }
+    }
+}
