@@ -1,4 +1,4 @@
-//! Probe: time a single cell and a coarse basin map (development aid).
+//! Basin map of one μ̄ with a summary of (reference, hybrid) label pairs: `basin_probe MU N [out.json]`.
 use hybridsim::models::Parameters;
 use hybridsim::study::basin::{attractor_of, basin_map, BasinSettings};
 use std::time::Instant;

@@ -1,4 +1,4 @@
-//! Probe: labels and E2(1000), E2h(1000) at given initial states (development aid).
+//! Labels and E2(1000), E2h(1000) at given initial states (env TOL=…, DP5=1 to vary the solver).
 //! usage: e2_probe MU th0 om0 [th0 om0 ...]
 use hybridsim::models::Parameters;
 use hybridsim::study::basin::{attractor_of, BasinSettings};
