@@ -1,5 +1,6 @@
 //! Studies: simulations, sweeps and the paper's figures.
 
+pub mod basin;
 pub mod compare;
 pub mod figures;
 pub mod reproduce;
