@@ -1069,9 +1069,12 @@ mod tests {
         .unwrap();
         assert_eq!(one.exponents.len(), 1);
         assert!(one.sum_rule_residual.is_none() && full.sum_rule_residual.is_some());
+        // Different columns change the step sequence, and on a chaotic orbit the
+        // trajectories then part: the estimates agree within their errors.
+        let tol = 3.0 * (one.exponents_stderr[0].powi(2) + full.exponents_stderr[0].powi(2)).sqrt();
         assert!(
-            (one.exponents[0] - full.exponents[0]).abs() < 0.01,
-            "{:?} vs {:?}",
+            (one.exponents[0] - full.exponents[0]).abs() < tol,
+            "{:?} vs {:?} (tol {tol})",
             one.exponents,
             full.exponents
         );

@@ -18,21 +18,46 @@ pub const MAX_FACTOR_AFTER_REJECT: f64 = 1.0;
 pub const PI_BETA: f64 = 0.04;
 
 /// RMS error norm, Hairer I Eq. (4.11):
-/// `‖err‖ = sqrt( (1/n) Σ (err_i / (atol + rtol · max(|y_i|, |ŷ_i|)))² )`.
+/// `‖err‖ = sqrt( (1/n) Σ (err_i / (atol + rtol · min(max(|y_i|, |ŷ_i|), cap_i)))² )`.
 ///
 /// Only the first `len` components are used (the tangent part can be excluded).
+/// `caps` bounds the magnitude a relative tolerance is taken of (components
+/// beyond `caps.len()` are unbounded). Steppers cap angles at π: on a rotating
+/// orbit the unwrapped angle grows without bound (|θ| ≈ 2·10⁴ by τ = 10⁴ at two
+/// turns per period), and a tolerance relative to it would loosen by |θ|/π.
 #[inline]
-pub fn error_norm(err: &[f64], y_old: &[f64], y_new: &[f64], tol: Tolerances, len: usize) -> f64 {
+pub fn error_norm(
+    err: &[f64],
+    y_old: &[f64],
+    y_new: &[f64],
+    tol: Tolerances,
+    len: usize,
+    caps: &[f64],
+) -> f64 {
     if len == 0 {
         return 0.0;
     }
     let mut sum = 0.0;
     for i in 0..len {
-        let scale = tol.atol + tol.rtol * y_old[i].abs().max(y_new[i].abs());
-        let e = err[i] / scale;
+        let mut magnitude = y_old[i].abs().max(y_new[i].abs());
+        if let Some(&cap) = caps.get(i) {
+            magnitude = magnitude.min(cap);
+        }
+        let e = err[i] / (tol.atol + tol.rtol * magnitude);
         sum += e * e;
     }
     (sum / len as f64).sqrt()
+}
+
+/// Magnitude caps for [`error_norm`]: π for the system's angle components, unbounded otherwise.
+pub fn angle_caps<S: crate::system::System>(system: &S) -> Vec<f64> {
+    let mut caps = vec![f64::INFINITY; system.dim()];
+    for a in system.angle_indices() {
+        if a < caps.len() {
+            caps[a] = std::f64::consts::PI;
+        }
+    }
+    caps
 }
 
 /// PI step-size controller for an embedded pair whose error estimate is of order `q`
@@ -164,8 +189,28 @@ mod tests {
             atol: 1e-3,
         };
         // y = 0: scale = atol; err = atol in every component -> norm 1.
-        let e = error_norm(&[1e-3, 1e-3], &[0.0, 0.0], &[0.0, 0.0], tol, 2);
+        let e = error_norm(&[1e-3, 1e-3], &[0.0, 0.0], &[0.0, 0.0], tol, 2, &[]);
         assert!((e - 1.0).abs() < 1e-12);
+    }
+
+    #[test]
+    fn capped_components_use_the_cap_as_their_magnitude() {
+        let tol = Tolerances {
+            rtol: 1e-3,
+            atol: 1e-9,
+        };
+        // |y| = 1e4 but capped at π: the scale is atol + rtol·π, not rtol·1e4.
+        let e = error_norm(
+            &[1e-3 * std::f64::consts::PI],
+            &[1e4],
+            &[1e4],
+            tol,
+            1,
+            &[std::f64::consts::PI],
+        );
+        assert!((e - 1.0).abs() < 1e-5, "{e}");
+        let uncapped = error_norm(&[1e-3 * std::f64::consts::PI], &[1e4], &[1e4], tol, 1, &[]);
+        assert!(uncapped < 1e-3);
     }
 
     #[test]

@@ -103,6 +103,8 @@ pub struct ExplicitRk<S: System> {
     system: S,
     tableau: &'static ExplicitTableau,
     options: StepperOptions,
+    /// Magnitude caps of the error norm (π for angles; see [`control::error_norm`]).
+    caps: Vec<f64>,
     /// State dimension `n`, tangent columns `k`, augmented length `m = n (1 + k)`.
     n: usize,
     columns: usize,
@@ -170,9 +172,11 @@ impl<S: System> ExplicitRk<S> {
         let mut y = Vec::with_capacity(m);
         y.extend_from_slice(y0);
         y.extend_from_slice(tangent0);
+        let caps = control::angle_caps(&system);
         Ok(ExplicitRk {
             system,
             tableau,
+            caps,
             options,
             n,
             columns,
@@ -463,6 +467,7 @@ impl<S: System> Stepper for ExplicitRk<S> {
                     &self.y_new,
                     self.options.tolerances,
                     self.error_len(),
+                    &self.caps,
                 )
             } else {
                 f64::INFINITY

@@ -59,6 +59,8 @@ pub struct Rodas5P<S: System> {
     system: S,
     tableau: &'static RosenbrockTableau,
     options: StepperOptions,
+    /// Magnitude caps of the error norm (π for angles; see [`control::error_norm`]).
+    caps: Vec<f64>,
     /// State dimension.
     n: usize,
     /// Tangent columns.
@@ -133,9 +135,11 @@ impl<S: System> Rodas5P<S> {
         let mut z = Vec::with_capacity(m);
         z.extend_from_slice(y0);
         z.extend_from_slice(tangent0);
+        let caps = control::angle_caps(&system);
         Ok(Rodas5P {
             system,
             tableau,
+            caps,
             options,
             n,
             k,
@@ -355,6 +359,7 @@ impl<S: System> Rodas5P<S> {
             z_new,
             self.options.tolerances,
             len,
+            &self.caps,
         ))
     }
 
@@ -1374,7 +1379,7 @@ mod tests {
                 err[i] = h * (0..7).map(|j| E[j] * k[j][i]).sum::<f64>();
             }
             steps += 1;
-            let d = ctl.decide(h, control::error_norm(&err, &y, &yn, tols, n));
+            let d = ctl.decide(h, control::error_norm(&err, &y, &yn, tols, n, &[]));
             if d.accept {
                 t = if last { t_end } else { t + h };
                 y.copy_from_slice(&yn);

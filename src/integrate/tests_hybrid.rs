@@ -203,12 +203,12 @@ fn rodas5p_work_snapshot_hybrid_mu_0_7() {
     assert_eq!(
         work_snapshot(Solver::Stiff),
         StepStats {
-            accepted: 3468,
-            rejected: 155,
-            rhs_evals: 28830,
-            jacobian_evals: 3468,
-            factorizations: 3623,
-            linear_solves: 28984,
+            accepted: 3471,
+            rejected: 148,
+            rhs_evals: 28805,
+            jacobian_evals: 3471,
+            factorizations: 3619,
+            linear_solves: 28952,
         }
     );
 }
@@ -219,8 +219,8 @@ fn dp5_work_snapshot_hybrid_mu_0_7() {
         work_snapshot(Solver::Dp5),
         StepStats {
             accepted: 89219,
-            rejected: 89,
-            rhs_evals: 535850,
+            rejected: 90,
+            rhs_evals: 535856,
             jacobian_evals: 0,
             factorizations: 0,
             linear_solves: 0,

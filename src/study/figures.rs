@@ -2,7 +2,7 @@
 //! (data in, plain descriptions out; rendering is in [`crate::output`]).
 
 use crate::analysis::wrap_angle;
-use crate::output::plot::{Figure, Legend, Panel, Series, Style};
+use crate::output::plot::{CategoryGrid, Figure, Legend, Panel, Series, Style};
 use crate::output::report::{Claim, NumberRow, Verdict};
 use crate::study::reproduce::{Reproduction, SweepRow, TrajectoryPair};
 use std::f64::consts::PI;
@@ -433,6 +433,38 @@ pub fn figures(rep: &Reproduction) -> (Vec<FigureEntry>, ErrorFractions) {
                 ),
             });
         }
+    }
+    if let Some(b) = rep.basin.as_ref().filter(|_| s.wants("basin")) {
+        let grid = |labels: &[usize]| CategoryGrid {
+            x_extent: b.settings.theta_range,
+            y_extent: b.settings.omega_range,
+            nx: b.settings.n_theta,
+            ny: b.settings.n_omega,
+            cells: labels.iter().map(|&k| Some(k)).collect(),
+            categories: b.categories.clone(),
+        };
+        out.push(FigureEntry {
+            figure: Figure::new(
+                "basin",
+                format!("Attractor reached from (θ0, θ0′), μ̄ = {}", b.parameters.mu_bar),
+                vec![
+                    Panel::grid("θ0", "θ0′", grid(&b.reference_labels)).with_title("reference"),
+                    Panel::grid("θ0", "θ0′", grid(&b.hybrid_labels)).with_title("hybrid (θc = θp = θ0)"),
+                ],
+            ),
+            caption: "Not in the paper: basins of attraction of the reference and hybrid pendulum over initial states, coloured by the attractor reached (Pn: period n forcing periods; +/−: direction of rotation; osc: oscillation).".into(),
+            notes: format!(
+                "{}×{} initial states, each run {} forcing periods of transient and classified on the next {} (period detection on the section; \"chaotic\" = no period ≤ {} at this horizon). Same attractor in {:.1} % of the grid; opposite rotation in {:.1} % (the paper's μ̄ = 1.114 case); {} failures. The μ̄ = 1.114 runs of Figs. 7, 8 and 19–20 start at θ0 = −π/2, θ0′ = 0 (rest at the horizontal), one of the states with opposite rotation, chosen because the paper does not give its initial state.",
+                b.settings.n_theta,
+                b.settings.n_omega,
+                b.settings.transient_periods,
+                b.settings.tail_periods,
+                b.settings.classify.n_max,
+                100.0 * b.agreement,
+                100.0 * b.opposite_rotation,
+                b.failures
+            ),
+        });
     }
     (out, frac)
 }

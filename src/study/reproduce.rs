@@ -16,6 +16,7 @@ use crate::analysis::{
 use crate::error::Result;
 use crate::integrate::{Solver, Tolerances};
 use crate::models::Parameters;
+use crate::study::basin::{basin_map, BasinMap, BasinSettings, RECOMMENDED_1114};
 use crate::study::compare::{compare, l2_errors, relative_error, CompareSettings, Comparison};
 use crate::study::simulate::{run_system, InitialState};
 use crate::study::sweep::{analyse_point, par_map, PointResult, PointSettings};
@@ -67,6 +68,10 @@ pub struct ReproduceSettings {
     pub dp5_check: Vec<f64>,
     /// End of the DP5 check runs.
     pub dp5_check_t_end: f64,
+    /// Basin map (the figure the paper lacks): grid and run lengths.
+    pub basin: BasinSettings,
+    /// μ̄ of the basin map (the paper's coexisting-rotation case).
+    pub basin_mu: f64,
     /// Figures to produce (`None`: all).
     pub only: Option<BTreeSet<String>>,
 }
@@ -87,9 +92,19 @@ impl Default for ReproduceSettings {
             l2_dt: 0.01,
             k_i_values: (1..=40).map(|k| 0.5 * k as f64).collect(),
             initial: InitialState::default(),
-            initial_1114: InitialState::default(),
+            initial_1114: InitialState {
+                theta0: RECOMMENDED_1114.0,
+                omega0: RECOMMENDED_1114.1,
+                hybrid: None,
+            },
             dp5_check: vec![0.7, 1.2, 2.2],
             dp5_check_t_end: 1500.0,
+            basin: BasinSettings {
+                n_theta: 21,
+                n_omega: 21,
+                ..BasinSettings::default()
+            },
+            basin_mu: 1.114,
             only: None,
         }
     }
@@ -112,6 +127,13 @@ impl ReproduceSettings {
             k_i_values: vec![1.0, 2.0, 3.0, 4.0, 6.0, 8.0, 10.0, 14.0, 20.0],
             dp5_check: vec![1.2],
             dp5_check_t_end: 400.0,
+            basin: BasinSettings {
+                n_theta: 7,
+                n_omega: 7,
+                transient_periods: 100,
+                tail_periods: 80,
+                ..BasinSettings::default()
+            },
             ..ReproduceSettings::default()
         }
     }
@@ -593,6 +615,8 @@ pub struct Reproduction {
     pub comparisons: Vec<ComparisonRow>,
     /// DP5 cross-check.
     pub solver_check: Vec<std::result::Result<SolverCheck, String>>,
+    /// Basin map at `basin_mu`.
+    pub basin: Option<BasinMap>,
 }
 
 /// Run every study the wanted figures need.
@@ -730,6 +754,22 @@ pub fn reproduce(
     } else {
         Vec::new()
     };
+    let basin = if w(&["basin"]) {
+        let b = BasinSettings {
+            solver: settings.solver,
+            tolerances: settings.tolerances,
+            ..settings.basin.clone()
+        };
+        let p = Parameters {
+            mu_bar: settings.basin_mu,
+            ..settings.parameters
+        };
+        Some(basin_map(&p, &b, &|f| {
+            progress("basin map", (f * 1000.0) as usize, 1000)
+        })?)
+    } else {
+        None
+    };
     Ok(Reproduction {
         settings: settings.clone(),
         sweep_ki3,
@@ -739,5 +779,6 @@ pub fn reproduce(
         ki,
         comparisons,
         solver_check,
+        basin,
     })
 }
