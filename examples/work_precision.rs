@@ -249,7 +249,7 @@ fn measure(
         for _ in 0..reps {
             for (c, &(solver, scale)) in configs.iter().enumerate() {
                 let r = run(sys, solver, tol, scale, t_acc, t_work);
-                if best[c].as_ref().map_or(true, |b| r.secs < b.secs) {
+                if best[c].as_ref().is_none_or(|b| r.secs < b.secs) {
                     best[c] = Some(r);
                 }
             }
