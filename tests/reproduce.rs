@@ -89,6 +89,19 @@ fn the_papers_cases_are_classified_as_in_the_paper() {
         assert_eq!(c["reference"]["classification"], r, "reference at μ̄ = {mu}");
         assert_eq!(c["hybrid"]["classification"], h, "hybrid at μ̄ = {mu}");
     }
+    // μ̄ = 1.114 from rest at the horizontal: both periodic, rotating opposite ways,
+    // so E2 is large (paper: ≈ 1.3).
+    let c = find(1.114, 3.0);
+    assert_eq!(c["case"], "periodic-periodic");
+    let (wr, wh) = (
+        c["reference"]["rotation"].as_f64().unwrap(),
+        c["hybrid"]["rotation"].as_f64().unwrap(),
+    );
+    assert!(
+        wr * wh < 0.0 && wr.abs() > 0.1 && wh.abs() > 0.1,
+        "rotations {wr}, {wh}"
+    );
+    assert!(c["errors"]["e2"].as_f64().unwrap() > 1.0);
     // The Ki study, μ̄ = 3.0: the hybrid is chaotic at Ki = 3 and periodic by Ki = 6.
     let ki = results["ki"].as_array().unwrap();
     let class = |k: f64| {

@@ -24,4 +24,7 @@ pub use lyapunov::{
     LyapunovSettings, LyapunovSpectrum, QrMethod,
 };
 pub use norms::{hybrid_l2_error, l2_error, E2Accumulator, E2hAccumulator, L2ErrorSeries};
-pub use poincare::{stroboscopic_section, SectionSettings, StroboscopicSection};
+pub use poincare::{
+    hyperplane_section, stroboscopic_section, Hyperplane, HyperplaneSection, SectionSettings,
+    StroboscopicSection,
+};

@@ -6,6 +6,7 @@
 
 pub use super::angle::wrap_angle;
 use crate::error::{Error, Result};
+use crate::integrate::events::{find_events, Crossing};
 use crate::integrate::{make_stepper, sample_at, Solver, StepStats, StepperOptions, Tolerances};
 use crate::system::System;
 use serde::{Deserialize, Serialize};
@@ -155,6 +156,105 @@ pub fn stroboscopic_section<S: System>(
     })
 }
 
+/// A hyperplane `{ y : n · y = c }` crossed in a given direction.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Hyperplane {
+    /// Normal `n` (length = state dimension).
+    pub normal: Vec<f64>,
+    /// Offset `c`.
+    pub offset: f64,
+    /// Which crossings count.
+    pub crossing: Crossing,
+}
+
+/// Points where a trajectory crosses a hyperplane.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct HyperplaneSection {
+    /// Crossing times.
+    pub times: Vec<f64>,
+    /// Crossing points (rows of `dim`, angles wrapped).
+    pub points: Vec<f64>,
+    /// State dimension.
+    pub dim: usize,
+    /// The plane.
+    pub plane: Hyperplane,
+    /// Integrator work.
+    pub stats: StepStats,
+}
+
+/// Poincaré section on a hyperplane `n · y = c`, by event location: sign changes
+/// of `g(y) = n · y − c` between steps are refined by root-finding on the dense
+/// output (Illinois method), so the points lie on the plane to the interpolant's
+/// accuracy. Points before `settings.transient` are dropped; angles are wrapped
+/// after the crossing is found (the plane is defined on the unwrapped state).
+///
+/// # Errors
+/// [`Error::InvalidParameter`] for a normal of the wrong length, zero or non-finite;
+/// integration failures.
+pub fn hyperplane_section<S: System>(
+    system: &S,
+    t0: f64,
+    y0: &[f64],
+    plane: &Hyperplane,
+    settings: &SectionSettings,
+) -> Result<HyperplaneSection> {
+    let dim = system.dim();
+    if plane.normal.len() != dim
+        || plane.normal.iter().any(|v| !v.is_finite())
+        || plane.normal.iter().all(|&v| v == 0.0)
+        || !plane.offset.is_finite()
+    {
+        return Err(Error::invalid(
+            "hyperplane",
+            format!("normal {:?}, offset {}", plane.normal, plane.offset),
+            format!("a finite, non-zero normal of length {dim} and a finite offset"),
+        ));
+    }
+    if !(settings.transient >= 0.0
+        && settings.t_end.is_finite()
+        && settings.t_end > t0 + settings.transient)
+    {
+        return Err(Error::invalid(
+            "t_end",
+            settings.t_end,
+            format!(
+                "a number above t0 + transient = {}",
+                t0 + settings.transient
+            ),
+        ));
+    }
+    let options = StepperOptions {
+        tolerances: settings.tolerances,
+        ..StepperOptions::default()
+    };
+    let mut stepper = make_stepper(settings.solver, system, t0, y0, &[], options)?;
+    let g = |_t: f64, y: &[f64]| {
+        plane.normal.iter().zip(y).map(|(a, b)| a * b).sum::<f64>() - plane.offset
+    };
+    let events = find_events(stepper.as_mut(), settings.t_end, g, plane.crossing)?;
+    let angles = system.angle_indices();
+    let mut times = Vec::new();
+    let mut points = Vec::new();
+    for e in events
+        .into_iter()
+        .filter(|e| e.t >= t0 + settings.transient)
+    {
+        times.push(e.t);
+        let mut p = e.y;
+        for &a in &angles {
+            p[a] = wrap_angle(p[a]);
+        }
+        points.extend(p);
+    }
+    Ok(HyperplaneSection {
+        times,
+        points,
+        dim,
+        plane: plane.clone(),
+        stats: stepper.stats(),
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -182,6 +282,51 @@ mod tests {
         for k in 0..sec.len() {
             assert!(sec.point(k)[0] > -PI && sec.point(k)[0] <= PI);
         }
+    }
+
+    #[test]
+    fn hyperplane_section_of_a_periodic_orbit_lies_on_the_plane_once_per_period() {
+        // μ̄ = 0.7 settles on a period-1 orbit; the plane θ′ = 0 (rising) is crossed
+        // once per forcing period, and the crossings repeat.
+        let sys = ReferencePendulum {
+            gamma: 0.1,
+            forcing: Forcing {
+                mu_bar: 0.7,
+                omega: 1.0,
+            },
+        };
+        let plane = Hyperplane {
+            normal: vec![0.0, 1.0],
+            offset: 0.0,
+            crossing: Crossing::Rising,
+        };
+        let s = SectionSettings {
+            transient: 300.0,
+            t_end: 300.0 + 20.0 * TAU,
+            ..SectionSettings::default()
+        };
+        let sec = hyperplane_section(&sys, 0.0, &[0.0, 0.0], &plane, &s).unwrap();
+        let n = sec.times.len();
+        assert!((19..=21).contains(&n), "{n} crossings");
+        for k in 0..n {
+            assert!(
+                sec.points[2 * k + 1].abs() < 1e-7,
+                "off the plane: {}",
+                sec.points[2 * k + 1]
+            );
+        }
+        for k in 1..n {
+            assert!(
+                (sec.times[k] - sec.times[k - 1] - TAU).abs() < 1e-5,
+                "interval {}",
+                sec.times[k] - sec.times[k - 1]
+            );
+        }
+        let bad = Hyperplane {
+            normal: vec![0.0, 0.0],
+            ..plane
+        };
+        assert!(hyperplane_section(&sys, 0.0, &[0.0, 0.0], &bad, &s).is_err());
     }
 
     #[test]

@@ -14,7 +14,8 @@ use super::Stepper;
 use crate::error::IntegrationError;
 
 /// Which sign changes of `g` count as events.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "lowercase")]
 pub enum Crossing {
     /// `g` goes from negative to non-negative.
     Rising,
