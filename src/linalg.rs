@@ -14,6 +14,8 @@ pub struct Lu {
     lu: Vec<f64>,
     /// Row permutation: row `i` of `P A` is row `perm[i]` of `A`.
     perm: Vec<usize>,
+    /// `1 / U_ii`, so a solve multiplies instead of dividing.
+    inv_diag: Vec<f64>,
 }
 
 impl Lu {
@@ -23,6 +25,7 @@ impl Lu {
             n,
             lu: vec![0.0; n * n],
             perm: (0..n).collect(),
+            inv_diag: vec![0.0; n],
         }
     }
 
@@ -60,6 +63,7 @@ impl Lu {
                 self.perm.swap(k, piv);
             }
             let inv = 1.0 / lu[k * n + k];
+            self.inv_diag[k] = inv;
             for i in k + 1..n {
                 let l = lu[i * n + k] * inv;
                 lu[i * n + k] = l;
@@ -76,25 +80,25 @@ impl Lu {
     /// Solve `A x = b` in place (`b` becomes `x`), using the last factorisation.
     /// `scratch` must have length ≥ n.
     pub fn solve_in_place(&self, b: &mut [f64], scratch: &mut [f64]) {
+        // Slices and zipped iterators rather than indexed loops: this solve is the
+        // innermost kernel of the Rosenbrock stages (1 + k solves per stage).
         let n = self.n;
-        for i in 0..n {
-            scratch[i] = b[self.perm[i]];
+        let x = &mut scratch[..n];
+        for (xi, &p) in x.iter_mut().zip(&self.perm) {
+            *xi = b[p];
         }
-        for i in 0..n {
-            let mut s = scratch[i];
-            for j in 0..i {
-                s -= self.lu[i * n + j] * scratch[j];
-            }
-            scratch[i] = s;
+        for i in 1..n {
+            let (done, rest) = x.split_at_mut(i);
+            let l = &self.lu[i * n..i * n + i];
+            rest[0] -= l.iter().zip(done.iter()).map(|(a, v)| a * v).sum::<f64>();
         }
         for i in (0..n).rev() {
-            let mut s = scratch[i];
-            for j in i + 1..n {
-                s -= self.lu[i * n + j] * scratch[j];
-            }
-            scratch[i] = s / self.lu[i * n + i];
+            let (head, tail) = x.split_at_mut(i + 1);
+            let u = &self.lu[i * n + i + 1..(i + 1) * n];
+            let s: f64 = u.iter().zip(tail.iter()).map(|(a, v)| a * v).sum();
+            head[i] = (head[i] - s) * self.inv_diag[i];
         }
-        b[..n].copy_from_slice(&scratch[..n]);
+        b[..n].copy_from_slice(x);
     }
 }
 

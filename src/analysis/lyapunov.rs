@@ -84,6 +84,9 @@ pub struct LyapunovSettings {
     /// How many leading exponents to compute (`None`: the whole spectrum). Fewer
     /// columns are cheaper; λ1 alone needs one (Fig. 6), `d_L` with `j = 2` two.
     pub exponents: Option<usize>,
+    /// Whether the tangent columns enter the step-size control (discrete QR).
+    /// On by default; off, steps are set by the state alone (cheaper, for sweeps).
+    pub tangent_error_control: bool,
 }
 
 impl Default for LyapunovSettings {
@@ -100,6 +103,7 @@ impl Default for LyapunovSettings {
             last_exponent: LastExponent::Auto,
             history_points: 200,
             exponents: None,
+            tangent_error_control: true,
         }
     }
 }
@@ -424,6 +428,7 @@ fn discrete_qr<S: System>(
     let k = if liouville { n - 1 } else { m };
     let options = StepperOptions {
         tolerances: settings.tolerances,
+        tangent_error_control: settings.tangent_error_control,
         ..StepperOptions::default()
     };
     let mut stepper = make_stepper(

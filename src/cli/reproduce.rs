@@ -201,7 +201,12 @@ pub fn run(a: ReproduceArgs) -> Result<()> {
         &a.out.join("results.json"),
         format!("{}\n", serde_json::to_string_pretty(&results)?).as_bytes(),
     )?;
-    let run = serde_json::json!({ "version": env!("CARGO_PKG_VERSION"), "threads": jobs, "wall_time_s": start.elapsed().as_secs_f64(), "quick": a.quick });
+    let stages: serde_json::Map<String, serde_json::Value> = rep
+        .timings
+        .iter()
+        .map(|(k, v)| (k.clone(), serde_json::json!(v)))
+        .collect();
+    let run = serde_json::json!({ "version": env!("CARGO_PKG_VERSION"), "threads": jobs, "wall_time_s": start.elapsed().as_secs_f64(), "quick": a.quick, "stage_wall_time_s": stages });
     hybridsim::output::write_atomically(
         &a.out.join("run.json"),
         format!("{}\n", serde_json::to_string_pretty(&run)?).as_bytes(),

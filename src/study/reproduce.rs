@@ -17,12 +17,13 @@ use crate::error::Result;
 use crate::integrate::{Solver, Tolerances};
 use crate::models::Parameters;
 use crate::study::basin::{basin_map, BasinMap, BasinSettings, RECOMMENDED_1114};
-use crate::study::compare::{compare, l2_errors, relative_error, CompareSettings, Comparison};
+use crate::study::compare::{compare, relative_error, CompareSettings, Comparison};
 use crate::study::simulate::{run_system, InitialState};
 use crate::study::sweep::{analyse_point, par_map, PointResult, PointSettings};
 use crate::system::System;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeSet;
+use std::time::Instant;
 
 /// Every figure id `reproduce` knows, in the paper's order.
 pub const FIGURE_IDS: [&str; 25] = [
@@ -51,6 +52,9 @@ pub struct ReproduceSettings {
     pub sweep: PointSettings,
     /// End of the section runs (paper: τ = 10⁴).
     pub section_t_end: f64,
+    /// End of the section runs that give ν at the chaotic sweep points (Fig. 17);
+    /// ~1000 section points are the fewest that give ν a decade of scaling.
+    pub nu_section_t_end: f64,
     /// Transient before sections and compared exponents.
     pub transient: f64,
     /// L2 errors: time of the reported value (paper: 1000) and quadrature step.
@@ -87,6 +91,7 @@ impl Default for ReproduceSettings {
             mu_step: 0.01,
             sweep: PointSettings::default(),
             section_t_end: 10_000.0,
+            nu_section_t_end: 7000.0,
             transient: 500.0,
             l2_time: 1000.0,
             l2_dt: 0.01,
@@ -122,6 +127,7 @@ impl ReproduceSettings {
             },
             // ~1000 section points: the fewest that give ν a decade of scaling.
             section_t_end: 6500.0,
+            nu_section_t_end: 6500.0,
             transient: 300.0,
             l2_dt: 0.02,
             k_i_values: vec![1.0, 2.0, 3.0, 4.0, 6.0, 8.0, 10.0, 14.0, 20.0],
@@ -222,7 +228,7 @@ fn section_nu<S: System>(system: &S, y0: &[f64], settings: &ReproduceSettings) -
         solver: settings.solver,
         tolerances: settings.tolerances,
         transient: settings.transient,
-        t_end: settings.section_t_end,
+        t_end: settings.nu_section_t_end,
     };
     let sec = stroboscopic_section(system, 0.0, y0, &s).ok()?;
     let pts: Vec<[f64; 2]> = sec
@@ -309,6 +315,50 @@ pub struct TrajectoryPair {
     pub hybrid: Vec<Vec<f64>>,
     /// Initial state used.
     pub initial: InitialState,
+}
+
+impl TrajectoryPair {
+    /// Mean angular velocity of θ (reference) and θc (hybrid) over the last fifth of the run.
+    pub fn rotation_over_last_fifth(&self) -> (f64, f64) {
+        let n = self.tau.len();
+        let k0 = (0.8 * n as f64) as usize;
+        let dt = self.tau[n - 1] - self.tau[k0];
+        (
+            (self.reference[n - 1][0] - self.reference[k0][0]) / dt,
+            (self.hybrid[n - 1][0] - self.hybrid[k0][0]) / dt,
+        )
+    }
+}
+
+/// `E2` and `E2h` at the end of a trajectory pair (Eqs. 27, 34).
+///
+/// # Errors
+/// Malformed samples.
+pub fn l2_pair(t: &TrajectoryPair, l_c: f64) -> Result<(f64, f64)> {
+    use crate::analysis::norms::{HybridSamples, ReferenceSamples};
+    let col = |c: usize| -> Vec<f64> { t.hybrid.iter().map(|h| h[c]).collect() };
+    let (theta, dtheta): (Vec<f64>, Vec<f64>) = t.reference.iter().map(|r| (r[0], r[1])).unzip();
+    let (tc, wc, tp, wp) = (col(0), col(1), col(2), col(3));
+    let hs = HybridSamples {
+        theta_c: &tc,
+        dtheta_c: &wc,
+        theta_p: &tp,
+        dtheta_p: &wp,
+    };
+    let e2 = crate::analysis::l2_error(
+        &t.tau,
+        ReferenceSamples {
+            theta: &theta,
+            dtheta: &dtheta,
+        },
+        hs,
+        l_c,
+    )?;
+    let e2h = crate::analysis::hybrid_l2_error(&t.tau, hs)?;
+    Ok((
+        e2.last().unwrap_or(f64::NAN),
+        e2h.last().unwrap_or(f64::NAN),
+    ))
 }
 
 /// Both systems sampled every `dt` on `[0, t_end]`.
@@ -401,9 +451,20 @@ pub fn ki_study(
                 k_i: *k_i,
                 ..settings.parameters
             };
-            let cs = settings.compare_settings(initial);
-            let l2 = l2_errors(&p, &cs).map_err(|e| e.to_string());
-            let rotation = trajectory_rotation(settings, &p, initial).ok();
+            // One run per system gives E2, E2h and the direction of rotation.
+            let pair = trajectory_pair(
+                settings,
+                *mu_bar,
+                *k_i,
+                initial,
+                settings.l2_time,
+                settings.l2_dt,
+            );
+            let l2 = pair
+                .as_ref()
+                .map_err(|e| e.to_string())
+                .and_then(|t| l2_pair(t, settings.parameters.l_c).map_err(|e| e.to_string()));
+            let rotation = pair.as_ref().ok().map(|t| t.rotation_over_last_fifth());
             let hybrid_classification = (classify_at == Some(*mu_bar))
                 .then(|| {
                     let point = PointSettings {
@@ -420,47 +481,14 @@ pub fn ki_study(
             KiRow {
                 mu_bar: *mu_bar,
                 k_i: *k_i,
-                e2: l2
-                    .as_ref()
-                    .map(|(e, _)| e.last().unwrap_or(f64::NAN))
-                    .map_err(Clone::clone),
-                e2h: l2
-                    .as_ref()
-                    .map(|(_, e)| e.last().unwrap_or(f64::NAN))
-                    .map_err(Clone::clone),
+                e2: l2.as_ref().map(|&(e, _)| e).map_err(Clone::clone),
+                e2h: l2.as_ref().map(|&(_, e)| e).map_err(Clone::clone),
                 rotation,
                 hybrid_classification,
             }
         },
         &|d, t| progress("Ki study", d, t),
     )
-}
-
-fn trajectory_rotation(
-    settings: &ReproduceSettings,
-    p: &Parameters,
-    initial: &InitialState,
-) -> Result<(f64, f64)> {
-    let t1 = settings.l2_time;
-    let t0 = 0.8 * t1;
-    let (r, h) = (p.reference()?, p.hybrid()?);
-    let times = [0.0, t0, t1];
-    let tr = run_system(
-        &r,
-        &initial.reference(),
-        &times,
-        settings.solver,
-        settings.tolerances,
-    )?;
-    let th = run_system(
-        &h,
-        &initial.hybrid(&h)?,
-        &times,
-        settings.solver,
-        settings.tolerances,
-    )?;
-    let rate = |y: &[f64], d: usize| (y[2 * d] - y[d]) / (t1 - t0);
-    Ok((rate(&tr.y, tr.dim), rate(&th.y, th.dim)))
 }
 
 /// Sections of both systems to `section_t_end` at (μ̄, Ki).
@@ -617,6 +645,9 @@ pub struct Reproduction {
     pub solver_check: Vec<std::result::Result<SolverCheck, String>>,
     /// Basin map at `basin_mu`.
     pub basin: Option<BasinMap>,
+    /// Wall time of each study in seconds (run metadata: not part of the data).
+    #[serde(skip)]
+    pub timings: Vec<(String, f64)>,
 }
 
 /// Run every study the wanted figures need.
@@ -642,16 +673,28 @@ pub fn reproduce(
         ));
     }
     let w = |ids: &[&str]| ids.iter().any(|id| settings.wants(id));
+    let mut timings: Vec<(String, f64)> = Vec::new();
+    let mut clock = Instant::now();
     let sweep_ki3 = if w(&["fig06", "fig15", "fig16", "fig17"]) {
         lambda_sweep(settings, 3.0, w(&["fig17"]), "λ1 sweep, Ki = 3", progress)
     } else {
         Vec::new()
     };
+    timings.push((
+        "λ1 sweep, Ki = 3".to_string(),
+        clock.elapsed().as_secs_f64(),
+    ));
+    clock = Instant::now();
     let sweep_ki10 = if w(&["fig18"]) {
         lambda_sweep(settings, 10.0, false, "λ1 sweep, Ki = 10", progress)
     } else {
         Vec::new()
     };
+    timings.push((
+        "λ1 sweep, Ki = 10".to_string(),
+        clock.elapsed().as_secs_f64(),
+    ));
+    clock = Instant::now();
     let mut traj_jobs: Vec<(f64, InitialState)> = Vec::new();
     if w(&["fig07"]) {
         traj_jobs.push((0.7, settings.initial.clone()));
@@ -673,6 +716,8 @@ pub fn reproduce(
     )
     .into_iter()
     .collect::<Result<_>>()?;
+    timings.push(("time series".to_string(), clock.elapsed().as_secs_f64()));
+    clock = Instant::now();
     let mut sec_jobs: Vec<(f64, f64)> = Vec::new();
     if w(&["fig11", "figA25"]) {
         sec_jobs.push((1.2, 3.0));
@@ -690,6 +735,8 @@ pub fn reproduce(
     )
     .into_iter()
     .collect::<Result<_>>()?;
+    timings.push(("sections".to_string(), clock.elapsed().as_secs_f64()));
+    clock = Instant::now();
     let ki = if w(&["fig19", "fig20"]) {
         ki_study(
             settings,
@@ -704,6 +751,8 @@ pub fn reproduce(
     } else {
         Vec::new()
     };
+    timings.push(("Ki study".to_string(), clock.elapsed().as_secs_f64()));
+    clock = Instant::now();
     // The paper's showcase points, each compared in full at the paper's horizons.
     let cmp_jobs: Vec<(f64, f64, InitialState)> = [
         (0.7, 3.0),
@@ -749,11 +798,15 @@ pub fn reproduce(
     } else {
         Vec::new()
     };
+    timings.push(("comparisons".to_string(), clock.elapsed().as_secs_f64()));
+    clock = Instant::now();
     let solver_check = if settings.only.is_none() {
         solver_check(settings, progress)
     } else {
         Vec::new()
     };
+    timings.push(("DP5 check".to_string(), clock.elapsed().as_secs_f64()));
+    clock = Instant::now();
     let basin = if w(&["basin"]) {
         let b = BasinSettings {
             solver: settings.solver,
@@ -770,7 +823,9 @@ pub fn reproduce(
     } else {
         None
     };
+    timings.push(("basin map".to_string(), clock.elapsed().as_secs_f64()));
     Ok(Reproduction {
+        timings,
         settings: settings.clone(),
         sweep_ki3,
         sweep_ki10,

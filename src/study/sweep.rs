@@ -52,6 +52,10 @@ pub struct PointSettings {
     pub blocks: usize,
     /// Period detection.
     pub classify: ClassifySettings,
+    /// Whether the tangent columns enter step-size control. Off by default for
+    /// sweeps: the steps the state needs resolve λ1 to well within its block
+    /// error (test `sweep_lambda1_without_tangent_control_is_within_its_error`).
+    pub tangent_error_control: bool,
 }
 
 impl Default for PointSettings {
@@ -60,11 +64,12 @@ impl Default for PointSettings {
             solver: Solver::Stiff,
             tolerances: Tolerances::default(),
             transient: 500.0,
-            t_end: 3000.0,
+            t_end: 2500.0,
             intervals_per_period: 8,
             exponents: 2,
             blocks: 10,
             classify: ClassifySettings::default(),
+            tangent_error_control: false,
         }
     }
 }
@@ -125,6 +130,7 @@ pub fn analyse_point<S: System>(
         blocks: settings.blocks,
         exponents: Some(settings.exponents),
         history_points: 1,
+        tangent_error_control: settings.tangent_error_control,
         ..LyapunovSettings::default()
     };
     let angles = system.angle_indices();
@@ -203,6 +209,38 @@ mod tests {
             .install(|| par_map(&items, f, &|_, _| {}));
         assert_eq!(one, two);
         assert_eq!(one[7], 50);
+    }
+
+    #[test]
+    fn sweep_lambda1_without_tangent_control_is_within_its_error() {
+        let p = Parameters {
+            mu_bar: 1.2,
+            ..Parameters::default()
+        };
+        let h = p.hybrid().unwrap();
+        let y0 = h.initial_state(0.0, 0.0);
+        let s = PointSettings {
+            t_end: 2000.0,
+            ..PointSettings::default()
+        };
+        let off = analyse_point(&h, &y0, &s).unwrap();
+        let on = analyse_point(
+            &h,
+            &y0,
+            &PointSettings {
+                tangent_error_control: true,
+                ..s
+            },
+        )
+        .unwrap();
+        let tol = 3.0 * (off.exponents_stderr[0].powi(2) + on.exponents_stderr[0].powi(2)).sqrt();
+        assert!(
+            (off.exponents[0] - on.exponents[0]).abs() < tol,
+            "{:?} vs {:?} (tol {tol})",
+            off.exponents,
+            on.exponents
+        );
+        assert_eq!(off.classification, on.classification);
     }
 
     #[test]
