@@ -203,12 +203,12 @@ fn rodas5p_work_snapshot_hybrid_mu_0_7() {
     assert_eq!(
         work_snapshot(Solver::Stiff),
         StepStats {
-            accepted: 3471,
-            rejected: 148,
-            rhs_evals: 28805,
-            jacobian_evals: 3471,
-            factorizations: 3619,
-            linear_solves: 28952,
+            accepted: 3468,
+            rejected: 143,
+            rhs_evals: 28746,
+            jacobian_evals: 3468,
+            factorizations: 3611,
+            linear_solves: 28888,
         }
     );
 }
