@@ -154,14 +154,14 @@ pub fn run(a: ReproduceArgs) -> Result<()> {
         (
             "initial state".into(),
             format!(
-                "θ0 = {}, θ0′ = {} (both systems; hybrid interface derivatives 0)",
+                "θ0 = {:.6}, θ0′ = {:.6} (both systems; hybrid interface derivatives 0)",
                 s.initial.theta0, s.initial.omega0
             ),
         ),
         (
             "initial state, μ̄ = 1.114".into(),
             format!(
-                "θ0 = {}, θ0′ = {}",
+                "θ0 = {:.6}, θ0′ = {:.6}",
                 s.initial_1114.theta0, s.initial_1114.omega0
             ),
         ),

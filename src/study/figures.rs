@@ -147,7 +147,7 @@ fn velocity_figure(
             Panel::xy("τ", "dθ/dτ", vec![Series::line("reference θ′", r), Series::line(name, h).with_colour(1)]),
         ),
         caption: caption.into(),
-        notes: format!("Both systems start from θ0 = {}, θ0′ = {} (hybrid pieces together, interface derivatives 0); tolerance as in the settings table.", t.initial.theta0, t.initial.omega0),
+        notes: format!("Both systems start from θ0 = {:.6}, θ0′ = {:.6} (hybrid pieces together, interface derivatives 0); tolerance as in the settings table.", t.initial.theta0, t.initial.omega0),
     }
 }
 
@@ -169,7 +169,7 @@ fn state_space_figure(id: &str, t: &TrajectoryPair, piece: usize, caption: &str)
         ),
         caption: caption.into(),
         notes: format!(
-            "Last fifth of τ ∈ [0, {}], angles wrapped (lines broken at the wrap). Initial state θ0 = {}, θ0′ = {} for both systems.",
+            "Last fifth of τ ∈ [0, {}], angles wrapped (lines broken at the wrap). Initial state θ0 = {:.6}, θ0′ = {:.6} for both systems.",
             t.tau.last().copied().unwrap_or(0.0),
             t.initial.theta0,
             t.initial.omega0
@@ -308,7 +308,7 @@ pub fn figures(rep: &Reproduction) -> (Vec<FigureEntry>, ErrorFractions) {
             figure: Figure::single("fig07", "L² error E₂(τ), Ω = 1", Panel::xy("τ", "E₂", series)),
             caption: "Fig. 7. The L2 error for Ω = 1 for three values of μ̄ with only periodic responses.".into(),
             notes: format!(
-                "Eq. 27 with the smallest angular distance and wrapped normaliser (SPEC §4), trapezoid rule on Δτ = {}. μ̄ = 1.114 starts from θ0 = {}, θ0′ = {}; the others from rest at θ0 = {}.",
+                "Eq. 27 with the smallest angular distance and wrapped normaliser (SPEC §4), trapezoid rule on Δτ = {}. μ̄ = 1.114 starts from θ0 = {:.6}, θ0′ = {:.6}; the others from rest at θ0 = {:.6}.",
                 s.l2_dt, s.initial_1114.theta0, s.initial_1114.omega0, s.initial.theta0
             ),
         });
@@ -423,7 +423,7 @@ pub fn figures(rep: &Reproduction) -> (Vec<FigureEntry>, ErrorFractions) {
                 figure: Figure::single(id, format!("{label} against Kᵢ"), Panel::xy("Kᵢ", label, series)),
                 caption: caption.into(),
                 notes: format!(
-                    "Eq. {} at τ = {}, Kp = {} fixed, {} values of Ki. μ̄ = 1.114 starts from θ0 = {}, θ0′ = {}.",
+                    "Eq. {} at τ = {}, Kp = {} fixed, {} values of Ki. μ̄ = 1.114 starts from θ0 = {:.6}, θ0′ = {:.6}.",
                     if e2h { 34 } else { 27 },
                     s.l2_time,
                     s.parameters.k_p,
@@ -525,7 +525,7 @@ pub fn numbers(rep: &Reproduction) -> Vec<NumberRow> {
                     + (h.exponents[0] * r.exponents_stderr[0] / r.exponents[0].powi(2)).powi(2))
                 .sqrt();
                 let note = format!(
-                    "λ1 = {:.4} ± {:.4}, λ̂1 = {:.4} ± {:.4}; dL = {:.4}, d̂L = {:.4}; ν = {}, ν̂ = {}; τ to {}, transient {}, initial state θ0 = {}, θ0′ = {}",
+                    "λ1 = {:.4} ± {:.4}, λ̂1 = {:.4} ± {:.4}; dL = {:.4}, d̂L = {:.4}; ν = {}, ν̂ = {}; τ to {}, transient {}, initial state θ0 = {:.6}, θ0′ = {:.6}",
                     r.exponents[0],
                     r.exponents_stderr[0],
                     h.exponents[0],
@@ -678,7 +678,7 @@ pub fn claims(rep: &Reproduction, frac: &ErrorFractions) -> Vec<Claim> {
             ours: format!("⟨θ′⟩ reference {wr:+.3}, hybrid {wh:+.3}; E2({}) = {last:.3}", t.tau[n - 1]),
             verdict: if opposite && (1.0..1.6).contains(&last) { Verdict::Reproduced } else { Verdict::Differs },
             reason: format!(
-                "depends on the initial state (coexisting attractors); this run starts at θ0 = {}, θ0′ = {} — see the basin map",
+                "depends on the initial state (coexisting attractors); this run starts at θ0 = {:.6}, θ0′ = {:.6} — see the basin map",
                 t.initial.theta0, t.initial.omega0
             ),
         });
@@ -792,7 +792,7 @@ pub fn claims(rep: &Reproduction, frac: &ErrorFractions) -> Vec<Claim> {
                     Verdict::Differs
                 },
                 reason: format!(
-                    "full comparison, τ to {}, transient {}, initial θ0 = {}, θ0′ = {}",
+                    "full comparison, τ to {}, transient {}, initial θ0 = {:.6}, θ0′ = {:.6}",
                     c.settings.t_end,
                     c.settings.transient,
                     c.settings.initial.theta0,
