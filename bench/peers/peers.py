@@ -137,8 +137,11 @@ def main():
     ap_.add_argument("--T", type=float, default=100.0, help="accuracy/work horizon")
     ap_.add_argument("--tols", default="1e-5,1e-6,1e-7,1e-8,1e-9")
     ap_.add_argument("--reps", type=int, default=2)
+    ap_.add_argument("--lsoda-extra-tols", default="1e-10,1e-11,1e-12",
+                     help="extra tolerances for the LSODA peers (their error lags tol by ~100x)")
     ap_.add_argument("--lyap-horizon", type=float, default=1e4)
     ap_.add_argument("--skip-lyap", action="store_true")
+    ap_.add_argument("--skip-wp", action="store_true", help="skip the work-precision part")
     ap_.add_argument("--skip", default="", help="comma list of peers to skip")
     ap_.add_argument("--json", default="bench/peers/results.json")
     a = ap_.parse_args()
@@ -203,10 +206,11 @@ def main():
         print("jitcode trajectories unavailable:", e, file=sys.stderr)
     wp = {}
     for name, fn in peers.items():
-        if name in skip:
+        if name in skip or a.skip_wp:
             continue
         wp[name] = []
-        for tol in tols:
+        extra = [float(x) for x in a.lsoda_extra_tols.split(",") if x] if "lsoda" in name.lower() else []
+        for tol in tols + extra:
             try:
                 samples, secs = fn(tol)
                 e = err(samples, ref)
@@ -228,10 +232,10 @@ def main():
         try:
             from jitcode import jitcode_lyap
             s = time.perf_counter()
-            L = jitcode_lyap(rhs_sym, n_lyap=5, verbose=False)
+            L = jitcode_lyap(jitcode_traj_factory(None), n_lyap=5, verbose=False)
             L.compile_C()
             comp = time.perf_counter() - s
-            L.set_integrator("dopri5", rtol=1e-7, atol=1e-7, nsteps=10**9)
+            L.set_integrator("dopri5", rtol=1e-7, atol=1e-7)
             L.set_initial_value(Y0, 0.0)
             s = time.perf_counter()
             for tt in np.arange(1.0, 500.5, 1.0):

@@ -1,7 +1,10 @@
 #!/usr/bin/env bash
-# Peer comparison (on demand, not in CI):  bench/peers/run.sh [--quick]
-# Creates a venv in bench/peers/.venv, installs the peers, builds hybridsim's
-# release binary and the peer_timing example, runs peers.py, writes RESULTS.md.
+# Peer comparison (on demand, not in CI):  bench/peers/run.sh
+# Creates a venv in bench/peers/.venv, installs the peers (a package that fails
+# to install is reported and left out), builds hybridsim's release binary and
+# the peer_timing example, runs peers.py (work-precision on tau <= 1000 and
+# tau <= 100, Lyapunov spectra) and writes bench/peers/RESULTS.md.
+# Takes about 10 minutes on 2 cores; run it on an otherwise idle machine.
 set -euo pipefail
 here="$(cd "$(dirname "$0")" && pwd)"
 root="$(cd "$here/../.." && pwd)"
@@ -15,4 +18,9 @@ for pkg in scipy numba numbalsoda sympy jitcode; do
 done
 (cd "$root" && cargo build --release --bin hybridsim --example peer_timing)
 cd "$root"
-"$venv/bin/python" "$here/peers.py" --root "$root" "$@"
+py="$venv/bin/python"
+# RK45 (pure-Python steps, stability-limited) is only run on the short horizon.
+"$py" "$here/peers.py" --T 1000 --reps 2 --skip-lyap --skip "scipy solve_ivp RK45" --json "$here/results-T1000.json"
+"$py" "$here/peers.py" --T 100 --reps 3 --skip-lyap --json "$here/results-T100.json"
+"$py" "$here/peers.py" --skip-wp --json "$here/results-lyap.json"
+"$py" "$here/report.py" --command "bench/peers/run.sh"
