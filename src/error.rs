@@ -93,6 +93,10 @@ pub enum Error {
         /// Why.
         reason: String,
     },
+    /// The run was asked to stop (e.g. Ctrl-C) before it finished; completed
+    /// points are in the journal, if one was given.
+    #[error("interrupted")]
+    Interrupted,
     /// A figure, table or report could not be rendered or written.
     #[error("cannot write {}: {reason}", path.display())]
     Output {

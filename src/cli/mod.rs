@@ -30,6 +30,8 @@ enum Command {
 
 /// Exit code for bad input (as clap uses for bad flags).
 pub const EXIT_USAGE: u8 = 2;
+/// Exit code for a run stopped by Ctrl-C (128 + SIGINT, as shells report it).
+pub const EXIT_INTERRUPTED: u8 = 130;
 /// Exit code for a failed computation.
 pub const EXIT_FAILURE: u8 = 1;
 
@@ -55,6 +57,7 @@ pub fn exit_code(err: &anyhow::Error) -> u8 {
                 hybridsim::Error::Integration(hybridsim::IntegrationError::InvalidSetting {
                     ..
                 }) => EXIT_USAGE,
+                hybridsim::Error::Interrupted => EXIT_INTERRUPTED,
                 _ => EXIT_FAILURE,
             };
         }

@@ -8,7 +8,10 @@ use hybridsim::integrate::Solver;
 use hybridsim::output::plot::write_all;
 use hybridsim::output::report::{write_html, write_markdown, Report, ReportSection};
 use hybridsim::study::figures::{claims, figures, numbers};
-use hybridsim::study::reproduce::{reproduce, ReproduceSettings, FIGURE_IDS};
+use hybridsim::study::checkpoint::{Journal, JournalError, RunControl};
+use hybridsim::study::reproduce::{reproduce_with, ReproduceSettings, FIGURE_IDS};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
 use std::collections::BTreeSet;
 use std::path::PathBuf;
 use std::time::Instant;
@@ -31,6 +34,10 @@ pub struct ReproduceArgs {
     /// Integrator: `stiff` (default) or `dp5` (the paper's method; slow on the stiff hybrid).
     #[arg(long, value_enum, default_value_t = super::args::SolverChoice::Stiff)]
     solver: super::args::SolverChoice,
+    /// Discard an existing journal (`OUT/journal.jsonl`) instead of resuming
+    /// from it; needed when the settings changed.
+    #[arg(long)]
+    fresh: bool,
 }
 
 /// Normalise a user's figure name to an id of [`FIGURE_IDS`].
@@ -88,14 +95,48 @@ pub fn run(a: ReproduceArgs) -> Result<()> {
         .num_threads(jobs)
         .build()
         .context("cannot start worker threads")?;
+    let journal_path = a.out.join("journal.jsonl");
+    let journal =
+        Journal::open(&journal_path, &settings.run_key(), a.fresh).map_err(|e| match e {
+            JournalError::SettingsChanged { .. } => anyhow::Error::new(UsageError(e.to_string())),
+            e => anyhow::Error::new(e),
+        })?;
+    let journaled = journal.completed();
+    // Ctrl-C: no new point starts; points in flight finish and are journaled.
+    let interrupt = Arc::new(AtomicBool::new(false));
+    {
+        let flag = Arc::clone(&interrupt);
+        // A second handler cannot be installed (tests call `run` once per process).
+        let _ = ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst));
+    }
+    let control = RunControl {
+        journal: Some(&journal),
+        interrupt: Some(&interrupt),
+    };
     let progress = Progress::new();
     let rep = pool.install(|| {
-        reproduce(&settings, &|stage, done, total| {
-            progress.set_count(stage, done, total)
-        })
+        reproduce_with(
+            &settings,
+            &|stage, done, total| progress.set_count(stage, done, total),
+            control,
+        )
     });
     progress.finish();
+    if let Err(hybridsim::Error::Interrupted) = rep {
+        return Err(anyhow::Error::new(hybridsim::Error::Interrupted).context(format!(
+            "stopped by Ctrl-C with {} points in {} (rerun the same command to resume)",
+            journaled + journal.written(),
+            journal_path.display()
+        )));
+    }
     let rep = rep?;
+    if journal.reused() > 0 {
+        eprintln!(
+            "reused {} journaled points from {}",
+            journal.reused(),
+            journal_path.display()
+        );
+    }
     let (entries, fractions) = figures(&rep);
     let mut report = Report::new("hybridsim: reproduction of “Hybrid simulation theory for a classical nonlinear dynamical system”");
     report.summary = format!(
@@ -206,7 +247,7 @@ pub fn run(a: ReproduceArgs) -> Result<()> {
         .iter()
         .map(|(k, v)| (k.clone(), serde_json::json!(v)))
         .collect();
-    let run = serde_json::json!({ "version": env!("CARGO_PKG_VERSION"), "threads": jobs, "wall_time_s": start.elapsed().as_secs_f64(), "quick": a.quick, "stage_wall_time_s": stages });
+    let run = serde_json::json!({ "version": env!("CARGO_PKG_VERSION"), "threads": jobs, "wall_time_s": start.elapsed().as_secs_f64(), "quick": a.quick, "stage_wall_time_s": stages, "journal": { "path": journal_path, "points_reused": journal.reused(), "points_computed": journal.written() } });
     hybridsim::output::write_atomically(
         &a.out.join("run.json"),
         format!("{}\n", serde_json::to_string_pretty(&run)?).as_bytes(),

@@ -1,6 +1,7 @@
 //! Studies: simulations, sweeps and the paper's figures.
 
 pub mod basin;
+pub mod checkpoint;
 pub mod compare;
 pub mod figures;
 pub mod reproduce;

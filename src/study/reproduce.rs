@@ -19,7 +19,10 @@ use crate::models::Parameters;
 use crate::study::basin::{basin_map, BasinMap, BasinSettings, RECOMMENDED_1114};
 use crate::study::compare::{compare, relative_error, CompareSettings, Comparison};
 use crate::study::simulate::{run_system, InitialState};
-use crate::study::sweep::{analyse_point, par_map, PointResult, PointSettings};
+use crate::study::checkpoint::{fnv1a_hex, journaled_map, RunControl};
+use crate::study::sweep::{
+    analyse_point, deserialize_classification_opt, Classification, par_map, PointResult, PointSettings,
+};
 use crate::system::System;
 use serde::{Deserialize, Serialize};
 use std::collections::BTreeSet;
@@ -179,7 +182,9 @@ fn round_grid(x: f64) -> f64 {
 
 /// One μ̄ of a λ1 sweep: both systems' point analyses, and where both are
 /// chaotic, the correlation exponents of their sections to τ = `section_t_end`.
-#[derive(Debug, Clone, Serialize)]
+/// The point results carry no sections (they are not needed past the point's
+/// classification), so a row read back from a journal equals the computed one.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct SweepRow {
     /// μ̄.
     pub mu_bar: f64,
@@ -243,22 +248,39 @@ fn section_nu<S: System>(system: &S, y0: &[f64], settings: &ReproduceSettings) -
     correlation_exponent(&pts, &cs).ok()?.value()
 }
 
-/// The λ1 sweep over μ̄ at integral gain `k_i` (Figs. 6, 15–18).
+/// Drop a point result's sections (large, and used only inside the point's analysis).
+fn without_sections(r: PointResult) -> PointResult {
+    PointResult {
+        section: Vec::new(),
+        section_full: Vec::new(),
+        ..r
+    }
+}
+
+/// The λ1 sweep over μ̄ at integral gain `k_i` (Figs. 6, 15–18). Points are
+/// journaled and reused through `control`.
+///
+/// # Errors
+/// [`crate::Error::Interrupted`] or journal failures (see [`journaled_map`]);
+/// failures of single points are recorded in their rows.
 pub fn lambda_sweep(
     settings: &ReproduceSettings,
     k_i: f64,
     with_nu: bool,
     label: &str,
     progress: ReproduceProgress<'_>,
-) -> Vec<SweepRow> {
+    control: RunControl<'_>,
+) -> Result<Vec<SweepRow>> {
     let grid = settings.mu_grid();
     let point = PointSettings {
         solver: settings.solver,
         tolerances: settings.tolerances,
         ..settings.sweep.clone()
     };
-    par_map(
+    journaled_map(
         &grid,
+        &format!("lambda_sweep k_i={k_i} nu={with_nu}"),
+        |&mu_bar| serde_json::json!({ "mu_bar": mu_bar, "k_i": k_i, "with_nu": with_nu }),
         |&mu_bar| {
             let p = Parameters {
                 mu_bar,
@@ -268,6 +290,7 @@ pub fn lambda_sweep(
             let reference = p
                 .reference()
                 .and_then(|r| analyse_point(&r, &settings.initial.reference(), &point))
+                .map(without_sections)
                 .map_err(|e| e.to_string());
             let hybrid = p
                 .hybrid()
@@ -275,6 +298,7 @@ pub fn lambda_sweep(
                     let y0 = settings.initial.hybrid(&h)?;
                     analyse_point(&h, &y0, &point)
                 })
+                .map(without_sections)
                 .map_err(|e| e.to_string());
             let mut row = SweepRow {
                 mu_bar,
@@ -296,6 +320,7 @@ pub fn lambda_sweep(
             }
             row
         },
+        control,
         &|d, t| progress(label, d, t),
     )
 }
@@ -408,7 +433,7 @@ pub fn trajectory_pair(
 }
 
 /// One point of the Ki study (Figs. 19–20).
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct KiRow {
     /// μ̄.
     pub mu_bar: f64,
@@ -422,18 +447,23 @@ pub struct KiRow {
     /// fifth of `[0, l2_time]` (the direction of rotation).
     pub rotation: Option<(f64, f64)>,
     /// Hybrid classification at this Ki (`None` if not computed).
-    pub hybrid_classification: Option<&'static str>,
+    #[serde(deserialize_with = "deserialize_classification_opt")]
+    pub hybrid_classification: Option<Classification>,
 }
 
 /// E2 and E2h at `l2_time` over the Ki grid for each μ̄ (Figs. 19–20); with
 /// `classify_at`, the hybrid is also classified at that μ̄ (the paper's
-/// μ̄ = 3.0 transition near Ki ≈ 4).
+/// μ̄ = 3.0 transition near Ki ≈ 4). Points are journaled and reused through `control`.
+///
+/// # Errors
+/// [`crate::Error::Interrupted`] or journal failures (see [`journaled_map`]).
 pub fn ki_study(
     settings: &ReproduceSettings,
     mu_values: &[(f64, InitialState)],
     classify_at: Option<f64>,
     progress: ReproduceProgress<'_>,
-) -> Vec<KiRow> {
+    control: RunControl<'_>,
+) -> Result<Vec<KiRow>> {
     let jobs: Vec<(f64, f64, InitialState)> = mu_values
         .iter()
         .flat_map(|(mu, ic)| {
@@ -443,8 +473,17 @@ pub fn ki_study(
                 .map(move |&k| (*mu, k, ic.clone()))
         })
         .collect();
-    par_map(
+    journaled_map(
         &jobs,
+        "ki_study",
+        |(mu_bar, k_i, initial)| {
+            serde_json::json!({
+                "mu_bar": mu_bar,
+                "k_i": k_i,
+                "initial": initial,
+                "classify": classify_at == Some(*mu_bar),
+            })
+        },
         |(mu_bar, k_i, initial)| {
             let p = Parameters {
                 mu_bar: *mu_bar,
@@ -487,6 +526,7 @@ pub fn ki_study(
                 hybrid_classification,
             }
         },
+        control,
         &|d, t| progress("Ki study", d, t),
     )
 }
@@ -650,7 +690,21 @@ pub struct Reproduction {
     pub timings: Vec<(String, f64)>,
 }
 
-/// Run every study the wanted figures need.
+impl ReproduceSettings {
+    /// Key of the results these settings give: FNV-1a of their JSON without
+    /// `only` (which selects figures, not how points are computed). A journal
+    /// is reused only by a run with the same key.
+    pub fn run_key(&self) -> String {
+        let keyed = ReproduceSettings {
+            only: None,
+            ..self.clone()
+        };
+        let json = serde_json::to_vec(&keyed).unwrap_or_default();
+        fnv1a_hex(&json)
+    }
+}
+
+/// Run every study the wanted figures need (no journal, no interrupt).
 ///
 /// # Errors
 /// Invalid settings. Failures of individual sweep points are recorded in the
@@ -658,6 +712,20 @@ pub struct Reproduction {
 pub fn reproduce(
     settings: &ReproduceSettings,
     progress: ReproduceProgress<'_>,
+) -> Result<Reproduction> {
+    reproduce_with(settings, progress, RunControl::default())
+}
+
+/// [`reproduce`] with a journal of sweep points (λ1 sweeps and the Ki study)
+/// and an interrupt flag: journaled points are reused, not recomputed, and the
+/// results are identical either way.
+///
+/// # Errors
+/// As [`reproduce`]; [`crate::Error::Interrupted`] if the flag was set.
+pub fn reproduce_with(
+    settings: &ReproduceSettings,
+    progress: ReproduceProgress<'_>,
+    control: RunControl<'_>,
 ) -> Result<Reproduction> {
     settings.parameters.validate()?;
     settings.initial.validate()?;
@@ -676,7 +744,14 @@ pub fn reproduce(
     let mut timings: Vec<(String, f64)> = Vec::new();
     let mut clock = Instant::now();
     let sweep_ki3 = if w(&["fig06", "fig15", "fig16", "fig17"]) {
-        lambda_sweep(settings, 3.0, w(&["fig17"]), "λ1 sweep, Ki = 3", progress)
+        lambda_sweep(
+            settings,
+            3.0,
+            w(&["fig17"]),
+            "λ1 sweep, Ki = 3",
+            progress,
+            control,
+        )?
     } else {
         Vec::new()
     };
@@ -686,7 +761,14 @@ pub fn reproduce(
     ));
     clock = Instant::now();
     let sweep_ki10 = if w(&["fig18"]) {
-        lambda_sweep(settings, 10.0, false, "λ1 sweep, Ki = 10", progress)
+        lambda_sweep(
+            settings,
+            10.0,
+            false,
+            "λ1 sweep, Ki = 10",
+            progress,
+            control,
+        )?
     } else {
         Vec::new()
     };
@@ -747,7 +829,8 @@ pub fn reproduce(
             ],
             Some(3.0),
             progress,
-        )
+            control,
+        )?
     } else {
         Vec::new()
     };

@@ -75,7 +75,7 @@ impl Default for PointSettings {
 }
 
 /// What a sweep records at one parameter point for one system.
-#[derive(Debug, Clone, PartialEq, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PointResult {
     /// Leading state-space exponents, descending.
     pub exponents: Vec<f64>,
@@ -85,7 +85,8 @@ pub struct PointResult {
     /// applies (`λ1 ≥ 0 > λ1 + λ2`) or the orbit is periodic (`d_L = 1`).
     pub lyapunov_dimension: Option<f64>,
     /// `"periodic"`, `"chaotic"` or `"undetermined"`.
-    pub classification: &'static str,
+    #[serde(deserialize_with = "deserialize_classification")]
+    pub classification: Classification,
     /// Period in forcing periods, if periodic.
     pub period: Option<usize>,
     /// Mean angular velocity of the first angle after the transient.
@@ -96,6 +97,46 @@ pub struct PointResult {
     /// Full section points after the transient (angles wrapped).
     #[serde(skip)]
     pub section_full: Vec<Vec<f64>>,
+}
+
+/// A classification, one of [`CLASSIFICATIONS`]. (An alias, so that serde's
+/// derive does not borrow it from the input, as it would a literal `&str`.)
+pub type Classification = &'static str;
+
+/// The classifications [`analyse_point`] gives.
+pub const CLASSIFICATIONS: [&str; 3] = ["periodic", "chaotic", "undetermined"];
+
+/// Read a classification back as one of [`CLASSIFICATIONS`] (journaled results).
+///
+/// # Errors
+/// A string that is not a known classification.
+pub fn deserialize_classification<'de, D: serde::Deserializer<'de>>(
+    d: D,
+) -> std::result::Result<&'static str, D::Error> {
+    let s = String::deserialize(d)?;
+    CLASSIFICATIONS
+        .iter()
+        .copied()
+        .find(|c| *c == s)
+        .ok_or_else(|| serde::de::Error::custom(format!("unknown classification `{s}`")))
+}
+
+/// [`deserialize_classification`] for an optional classification.
+///
+/// # Errors
+/// A string that is not a known classification.
+pub fn deserialize_classification_opt<'de, D: serde::Deserializer<'de>>(
+    d: D,
+) -> std::result::Result<Option<&'static str>, D::Error> {
+    Option::<String>::deserialize(d)?
+        .map(|s| {
+            CLASSIFICATIONS
+                .iter()
+                .copied()
+                .find(|c| *c == s)
+                .ok_or_else(|| serde::de::Error::custom(format!("unknown classification `{s}`")))
+        })
+        .transpose()
 }
 
 /// Analyse one system at one parameter point: leading exponents, the section
