@@ -93,6 +93,13 @@ pub enum Error {
         /// Why.
         reason: String,
     },
+    /// A config file could not be read as parameters (malformed TOML,
+    /// unknown key, non-numeric value).
+    #[error("{reason}")]
+    Config {
+        /// What is wrong, with the nearest valid key for an unknown one.
+        reason: String,
+    },
     /// The run was asked to stop (e.g. Ctrl-C) before it finished; completed
     /// points are in the journal, if one was given.
     #[error("interrupted")]

@@ -3,7 +3,7 @@
 use anyhow::{Context, Result};
 use clap::{Args, ValueEnum};
 use hybridsim::integrate::{Solver, Tolerances};
-use hybridsim::models::parameters::{nearest_name, PARAMETER_NAMES};
+use hybridsim::models::parameters::parse_config;
 use hybridsim::models::Parameters;
 use hybridsim::study::simulate::InitialState;
 use std::path::PathBuf;
@@ -83,40 +83,6 @@ impl ModelArgs {
     }
 }
 
-/// Parse a TOML config of parameter values; unknown keys are rejected with the nearest valid name.
-///
-/// # Errors
-/// [`UsageError`] for malformed TOML, unknown keys or non-numeric values.
-pub fn parse_config(text: &str) -> Result<Parameters> {
-    let table: toml::Table = text
-        .parse()
-        .map_err(|e: toml::de::Error| UsageError(format!("malformed TOML: {}", e.message())))?;
-    let mut p = Parameters::default();
-    for (key, value) in &table {
-        if !PARAMETER_NAMES.contains(&key.as_str()) {
-            return Err(UsageError(format!(
-                "unknown config key `{key}` (did you mean `{}`? valid keys: {})",
-                nearest_name(key, &PARAMETER_NAMES),
-                PARAMETER_NAMES.join(", ")
-            ))
-            .into());
-        }
-        let v = match value {
-            toml::Value::Float(f) => *f,
-            toml::Value::Integer(i) => *i as f64,
-            other => {
-                return Err(UsageError(format!(
-                    "config key `{key}` must be a number, got {}",
-                    other.type_str()
-                ))
-                .into())
-            }
-        };
-        p.set(key, v)?;
-    }
-    Ok(p)
-}
-
 /// Integrator choice and tolerances.
 #[derive(Debug, Clone, Args)]
 pub struct SolverArgs {
@@ -184,24 +150,5 @@ impl InitialArgs {
             omega0: self.omega0,
             hybrid: self.hybrid_state.clone(),
         }
-    }
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-
-    #[test]
-    fn config_suggests_the_nearest_key() {
-        let e = parse_config("mu_bar = 0.7\nkp = 3\n")
-            .unwrap_err()
-            .to_string();
-        assert!(
-            e.contains("`kp`") && e.contains("did you mean `k_p`"),
-            "{e}"
-        );
-        assert_eq!(parse_config("k_i = 10").unwrap().k_i, 10.0);
-        assert!(parse_config("k_i = \"ten\"").is_err());
-        assert!(parse_config("k_i = ").is_err());
     }
 }

@@ -53,6 +53,7 @@ pub fn exit_code(err: &anyhow::Error) -> u8 {
         if let Some(e) = cause.downcast_ref::<hybridsim::Error>() {
             return match e {
                 hybridsim::Error::InvalidParameter { .. }
+                | hybridsim::Error::Config { .. }
                 | hybridsim::Error::UnstableInterface { .. } => EXIT_USAGE,
                 hybridsim::Error::Integration(hybridsim::IntegrationError::InvalidSetting {
                     ..

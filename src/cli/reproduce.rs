@@ -7,13 +7,13 @@ use clap::Args;
 use hybridsim::integrate::Solver;
 use hybridsim::output::plot::write_all;
 use hybridsim::output::report::{write_html, write_markdown, Report, ReportSection};
-use hybridsim::study::figures::{claims, figures, numbers};
 use hybridsim::study::checkpoint::{Journal, JournalError, RunControl};
+use hybridsim::study::figures::{claims, figures, numbers};
 use hybridsim::study::reproduce::{reproduce_with, ReproduceSettings, FIGURE_IDS};
-use std::sync::atomic::{AtomicBool, Ordering};
-use std::sync::Arc;
 use std::collections::BTreeSet;
 use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::Arc;
 use std::time::Instant;
 
 /// Flags of `reproduce`.
@@ -123,11 +123,13 @@ pub fn run(a: ReproduceArgs) -> Result<()> {
     });
     progress.finish();
     if let Err(hybridsim::Error::Interrupted) = rep {
-        return Err(anyhow::Error::new(hybridsim::Error::Interrupted).context(format!(
-            "stopped by Ctrl-C with {} points in {} (rerun the same command to resume)",
-            journaled + journal.written(),
-            journal_path.display()
-        )));
+        return Err(
+            anyhow::Error::new(hybridsim::Error::Interrupted).context(format!(
+                "stopped by Ctrl-C with {} points in {} (rerun the same command to resume)",
+                journaled + journal.written(),
+                journal_path.display()
+            )),
+        );
     }
     let rep = rep?;
     if journal.reused() > 0 {

@@ -194,6 +194,44 @@ impl Parameters {
     }
 }
 
+/// Parse a TOML config of parameter values over the defaults; unknown keys are
+/// rejected with the nearest valid name. Values are not range-checked here
+/// (call [`Parameters::validate`]), so a config may be completed by flags.
+///
+/// # Errors
+/// [`Error::Config`] for malformed TOML, unknown keys or non-numeric values.
+pub fn parse_config(text: &str) -> Result<Parameters> {
+    let table: toml::Table = text.parse().map_err(|e: toml::de::Error| Error::Config {
+        reason: format!("malformed TOML: {}", e.message()),
+    })?;
+    let mut p = Parameters::default();
+    for (key, value) in &table {
+        if !PARAMETER_NAMES.contains(&key.as_str()) {
+            return Err(Error::Config {
+                reason: format!(
+                    "unknown config key `{key}` (did you mean `{}`? valid keys: {})",
+                    nearest_name(key, &PARAMETER_NAMES),
+                    PARAMETER_NAMES.join(", ")
+                ),
+            });
+        }
+        let v = match value {
+            toml::Value::Float(f) => *f,
+            toml::Value::Integer(i) => *i as f64,
+            other => {
+                return Err(Error::Config {
+                    reason: format!(
+                        "config key `{key}` must be a number, got {}",
+                        other.type_str()
+                    ),
+                })
+            }
+        };
+        p.set(key, v)?;
+    }
+    Ok(p)
+}
+
 /// The candidate closest to `name` in Levenshtein distance.
 pub fn nearest_name<'a>(name: &str, candidates: &[&'a str]) -> &'a str {
     candidates
@@ -221,6 +259,20 @@ fn levenshtein(a: &str, b: &str) -> usize {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn config_suggests_the_nearest_key() {
+        let e = parse_config("mu_bar = 0.7\nkp = 3\n")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("`kp`") && e.contains("did you mean `k_p`"),
+            "{e}"
+        );
+        assert_eq!(parse_config("k_i = 10").unwrap().k_i, 10.0);
+        assert!(parse_config("k_i = \"ten\"").is_err());
+        assert!(parse_config("k_i = ").is_err());
+    }
 
     #[test]
     fn defaults_are_the_paper_baseline_and_valid() {

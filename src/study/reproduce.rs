@@ -17,11 +17,12 @@ use crate::error::Result;
 use crate::integrate::{Solver, Tolerances};
 use crate::models::Parameters;
 use crate::study::basin::{basin_map, BasinMap, BasinSettings, RECOMMENDED_1114};
+use crate::study::checkpoint::{fnv1a_hex, journaled_map, RunControl};
 use crate::study::compare::{compare, relative_error, CompareSettings, Comparison};
 use crate::study::simulate::{run_system, InitialState};
-use crate::study::checkpoint::{fnv1a_hex, journaled_map, RunControl};
 use crate::study::sweep::{
-    analyse_point, deserialize_classification_opt, Classification, par_map, PointResult, PointSettings,
+    analyse_point, deserialize_classification_opt, par_map, Classification, PointResult,
+    PointSettings,
 };
 use crate::system::System;
 use serde::{Deserialize, Serialize};
