@@ -43,6 +43,8 @@ fn main() -> ExitCode {
                 .map(|c| c.to_string())
                 .collect::<Vec<_>>()
                 .join(": ");
+            // A message spanning lines (from a dependency) still prints as one.
+            let msg = msg.lines().collect::<Vec<_>>().join("; ");
             eprintln!("error: {msg}");
             ExitCode::from(cli::exit_code(&e))
         }

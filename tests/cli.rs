@@ -39,6 +39,9 @@ fn bad_inputs_get_one_line_errors_with_exit_code_2() {
     let cfg = dir.path().join("bad.toml");
     std::fs::write(&cfg, "mu_bar = 0.7\nkp = 3\n").unwrap();
     let cfg = cfg.to_str().unwrap();
+    let torn = dir.path().join("torn.toml");
+    std::fs::write(&torn, "mu_bar = \n").unwrap();
+    let torn = torn.to_str().unwrap();
     let cases: Vec<(Vec<&str>, &str)> = vec![
         (vec!["simulate", "--l-c", "1.3"], "l_c"),
         (vec!["simulate", "--rtol", "-1e-6"], "rtol"),
@@ -54,6 +57,8 @@ fn bad_inputs_get_one_line_errors_with_exit_code_2() {
         (vec!["simulate", "--solver", "rk4"], "rk4"),
         (vec!["simulate", "--bogus"], "--bogus"),
         (vec!["simulate", "--config", cfg], "kp"),
+        // toml's own message spans two lines.
+        (vec!["simulate", "--config", torn], "malformed TOML"),
         (vec!["simulate", "--t-end", "-5"], "t_end"),
         (vec!["simulate", "--dt-out", "0"], "dt_out"),
         (vec!["simulate", "--theta0", "inf"], "theta0"),

@@ -57,8 +57,10 @@ impl ModelArgs {
     pub fn parameters(&self) -> Result<Parameters> {
         let mut p = Parameters::default();
         if let Some(path) = &self.config {
-            let text = std::fs::read_to_string(path)
-                .with_context(|| format!("cannot read config file {}", path.display()))?;
+            // A missing or unreadable config is the user's input: exit 2.
+            let text = std::fs::read_to_string(path).map_err(|e| {
+                UsageError(format!("cannot read config file {}: {e}", path.display()))
+            })?;
             p = parse_config(&text)
                 .with_context(|| format!("in config file {}", path.display()))?;
         }

@@ -202,7 +202,16 @@ impl Parameters {
 /// [`Error::Config`] for malformed TOML, unknown keys or non-numeric values.
 pub fn parse_config(text: &str) -> Result<Parameters> {
     let table: toml::Table = text.parse().map_err(|e: toml::de::Error| Error::Config {
-        reason: format!("malformed TOML: {}", e.message()),
+        // toml's message can span lines; errors are one line.
+        reason: format!(
+            "malformed TOML: {}",
+            e.message()
+                .lines()
+                .map(str::trim)
+                .filter(|l| !l.is_empty())
+                .collect::<Vec<_>>()
+                .join("; ")
+        ),
     })?;
     let mut p = Parameters::default();
     for (key, value) in &table {
@@ -272,6 +281,15 @@ mod tests {
         assert_eq!(parse_config("k_i = 10").unwrap().k_i, 10.0);
         assert!(parse_config("k_i = \"ten\"").is_err());
         assert!(parse_config("k_i = ").is_err());
+    }
+
+    #[test]
+    fn malformed_toml_gets_a_one_line_error() {
+        let e = parse_config("mu_bar = \n").unwrap_err().to_string();
+        assert!(
+            e.starts_with("malformed TOML") && !e.contains('\n'),
+            "{e:?}"
+        );
     }
 
     #[test]
