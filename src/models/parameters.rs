@@ -218,7 +218,9 @@ pub fn parse_config(text: &str) -> Result<Parameters> {
         if !PARAMETER_NAMES.contains(&key.as_str()) {
             return Err(Error::Config {
                 reason: format!(
-                    "unknown config key `{key}` (did you mean `{}`? valid keys: {})",
+                    // Escaped: a quoted TOML key may hold a newline (found by fuzzing).
+                    "unknown config key `{}` (did you mean `{}`? valid keys: {})",
+                    key.escape_debug(),
                     nearest_name(key, &PARAMETER_NAMES),
                     PARAMETER_NAMES.join(", ")
                 ),
@@ -290,6 +292,9 @@ mod tests {
             e.starts_with("malformed TOML") && !e.contains('\n'),
             "{e:?}"
         );
+        // Fuzzer find: a quoted key holding an escaped newline.
+        let e = parse_config("\"a\\nb\" = 0").unwrap_err().to_string();
+        assert!(e.contains("`a\\nb`") && !e.contains('\n'), "{e:?}");
     }
 
     #[test]
