@@ -229,6 +229,7 @@ pub fn run(a: ReproduceArgs) -> Result<()> {
             ),
         ));
     }
+    let failures = rep.failures();
     // Data (deterministic) and run metadata (timing, threads) are separate files.
     let results = serde_json::json!({
         "settings": rep.settings,
@@ -239,6 +240,7 @@ pub fn run(a: ReproduceArgs) -> Result<()> {
         "solver_check": rep.solver_check,
         "numbers": report.numbers,
         "claims": report.claims,
+        "failures": failures.iter().map(|(study, point, reason)| serde_json::json!({ "study": study, "point": point, "reason": reason })).collect::<Vec<_>>(),
     });
     hybridsim::output::write_atomically(
         &a.out.join("results.json"),
@@ -262,6 +264,16 @@ pub fn run(a: ReproduceArgs) -> Result<()> {
         html.display(),
         start.elapsed().as_secs_f64()
     );
+    if !failures.is_empty() {
+        // Everything else was written; the exit code says that points failed.
+        return Err(anyhow::anyhow!(
+            "{} point(s) failed and are recorded in results.json (first: {} {}: {})",
+            failures.len(),
+            failures[0].0,
+            failures[0].1,
+            failures[0].2
+        ));
+    }
     Ok(())
 }
 

@@ -654,6 +654,55 @@ pub struct ComparisonRow {
 }
 
 impl Reproduction {
+    /// Failed points of every study, as `(study, description, reason)`: a failed
+    /// point is recorded in its row and the study goes on.
+    pub fn failures(&self) -> Vec<(String, String, String)> {
+        let mut out = Vec::new();
+        for (label, rows) in [
+            ("λ1 sweep, Ki = 3", &self.sweep_ki3),
+            ("λ1 sweep, Ki = 10", &self.sweep_ki10),
+        ] {
+            for r in rows {
+                for (sys, res) in [
+                    ("reference", r.reference.as_ref().err()),
+                    ("hybrid", r.hybrid.as_ref().err()),
+                ] {
+                    if let Some(e) = res {
+                        out.push((
+                            label.to_string(),
+                            format!("{sys} at μ̄ = {}", r.mu_bar),
+                            e.clone(),
+                        ));
+                    }
+                }
+            }
+        }
+        for r in &self.ki {
+            if let Some(e) = r.e2.as_ref().err().or(r.e2h.as_ref().err()) {
+                out.push((
+                    "Ki study".into(),
+                    format!("μ̄ = {}, Ki = {}", r.mu_bar, r.k_i),
+                    e.clone(),
+                ));
+            }
+        }
+        for c in &self.comparisons {
+            if let Err(e) = &c.result {
+                out.push((
+                    "comparisons".into(),
+                    format!("μ̄ = {}, Ki = {}", c.mu_bar, c.k_i),
+                    e.clone(),
+                ));
+            }
+        }
+        for c in &self.solver_check {
+            if let Err(e) = c {
+                out.push(("DP5 check".into(), String::new(), e.clone()));
+            }
+        }
+        out
+    }
+
     /// The comparison at (μ̄, Ki), if computed and successful.
     pub fn comparison(&self, mu_bar: f64, k_i: f64) -> Option<&Comparison> {
         self.comparisons
@@ -920,4 +969,57 @@ pub fn reproduce_with(
         solver_check,
         basin,
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn failed_points_are_counted_with_their_reasons() {
+        let row = |mu_bar: f64, hybrid: std::result::Result<PointResult, String>| SweepRow {
+            mu_bar,
+            k_i: 3.0,
+            reference: Err("step size underflow".into()),
+            hybrid,
+            nu_reference: None,
+            nu_hybrid: None,
+        };
+        let rep = Reproduction {
+            settings: ReproduceSettings::quick(),
+            sweep_ki3: vec![row(0.5, Err("too many steps".into()))],
+            sweep_ki10: Vec::new(),
+            trajectories: Vec::new(),
+            sections: Vec::new(),
+            ki: vec![KiRow {
+                mu_bar: 1.2,
+                k_i: 4.0,
+                e2: Err("non-finite".into()),
+                e2h: Err("non-finite".into()),
+                rotation: None,
+                hybrid_classification: None,
+            }],
+            comparisons: vec![ComparisonRow {
+                mu_bar: 2.2,
+                k_i: 3.0,
+                result: Err("bad".into()),
+            }],
+            solver_check: Vec::new(),
+            basin: None,
+            timings: Vec::new(),
+        };
+        let f = rep.failures();
+        assert_eq!(f.len(), 4, "{f:?}");
+        assert_eq!(
+            f[0],
+            (
+                "λ1 sweep, Ki = 3".to_string(),
+                "reference at μ̄ = 0.5".to_string(),
+                "step size underflow".to_string()
+            )
+        );
+        assert_eq!(f[1].2, "too many steps");
+        assert_eq!(f[2].0, "Ki study");
+        assert_eq!(f[3].1, "μ̄ = 2.2, Ki = 3");
+    }
 }
