@@ -342,9 +342,11 @@ impl Accumulator {
 const GAUSS3_NODES: [f64; 3] = [0.112_701_665_379_258_31, 0.5, 0.887_298_334_620_741_7];
 const GAUSS3_WEIGHTS: [f64; 3] = [5.0 / 18.0, 8.0 / 18.0, 5.0 / 18.0];
 
+/// `tr J(τ, y)`, with `y` the first `n` components of the slice (an augmented
+/// continuous-QR state carries the system's state first).
 fn trace_at<S: System>(system: &S, tau: f64, y: &[f64], jac: &mut [f64]) -> f64 {
     let n = system.dim();
-    system.jacobian(tau, y, jac);
+    system.jacobian(tau, &y[..n], jac);
     (0..n).map(|i| jac[i * n + i]).sum()
 }
 
@@ -364,7 +366,7 @@ fn advance_with_trace<S: System>(
                 tau: stepper.t(),
                 target,
                 max_steps: stepper.max_steps(),
-                state: stepper.state().to_vec(),
+                state: stepper.state()[..system.dim()].to_vec(),
             });
         }
         *budget -= 1;
@@ -411,6 +413,20 @@ fn degenerate(tau: f64) -> Error {
     Error::Analysis { analysis: "lyapunov", reason: format!("tangent frame became degenerate at tau = {tau} (columns linearly dependent or non-finite)") }
 }
 
+/// `(m, k, liouville)`: `m` exponents are reported, `k` tangent columns are
+/// integrated, and whether the last exponent comes from Liouville's formula.
+fn columns<S: System>(
+    system: &S,
+    t0: f64,
+    y0: &[f64],
+    settings: &LyapunovSettings,
+) -> (usize, usize, bool) {
+    let n = system.dim();
+    let m = settings.exponents.map_or(n, |e| e.min(n));
+    let liouville = m == n && uses_liouville(system, t0, y0, settings);
+    (m, if liouville { n - 1 } else { m }, liouville)
+}
+
 fn discrete_qr<S: System>(
     system: &S,
     t0: f64,
@@ -422,10 +438,7 @@ fn discrete_qr<S: System>(
     let n = system.dim();
     let dt = settings.renormalisation_interval;
     let mut jac = vec![0.0; n * n];
-    // `m` exponents are reported; `k` tangent columns are integrated.
-    let m = settings.exponents.map_or(n, |e| e.min(n));
-    let liouville = m == n && uses_liouville(system, t0, y0, settings);
-    let k = if liouville { n - 1 } else { m };
+    let (m, k, liouville) = columns(system, t0, y0, settings);
     let options = StepperOptions {
         tolerances: settings.tolerances,
         tangent_error_control: settings.tangent_error_control,
@@ -663,10 +676,7 @@ fn continuous_qr<S: System>(
 ) -> Result<LyapunovSpectrum> {
     let n = system.dim();
     let dt = settings.renormalisation_interval;
-    // `m` exponents are reported; `k` tangent columns are integrated.
-    let m = settings.exponents.map_or(n, |e| e.min(n));
-    let liouville = m == n && uses_liouville(system, t0, y0, settings);
-    let k = if liouville { n - 1 } else { m };
+    let (m, k, liouville) = columns(system, t0, y0, settings);
     let cq = ContinuousQr { system, n, k };
     let mut z0 = y0.to_vec();
     z0.extend(identity_columns(n, k));
@@ -693,25 +703,14 @@ fn continuous_qr<S: System>(
         // Times as t0 + j·Δτ (not repeated addition) so the grid does not drift.
         let target = t0 + j as f64 * dt;
         let prev = stepper.t();
-        let mut tr = 0.0;
-        while stepper.t() != target {
-            if budget == 0 {
-                return Err(IntegrationError::TooManySteps {
-                    tau: stepper.t(),
-                    target,
-                    max_steps: stepper.max_steps(),
-                    state: stepper.state()[..n].to_vec(),
-                }
-                .into());
-            }
-            budget -= 1;
-            stepper.step(target)?;
-            let (a, b) = (stepper.t_prev(), stepper.t());
-            for (x, w) in GAUSS3_NODES.iter().zip(GAUSS3_WEIGHTS) {
-                stepper.interpolate(a + x * (b - a), &mut scratch);
-                tr += w * (b - a) * trace_at(system, a + x * (b - a), &scratch[..n], &mut jac);
-            }
-        }
+        let tr = advance_with_trace(
+            stepper.as_mut(),
+            system,
+            target,
+            &mut budget,
+            &mut scratch,
+            &mut jac,
+        )?;
         z.copy_from_slice(stepper.state());
         // Project the frame back onto orthonormality; its R (≈ I) corrects ρ.
         if !qr_mgs_in_place(n, k, &mut z[n..rho], &mut r) {
