@@ -15,6 +15,7 @@ pub mod control;
 pub mod driver;
 pub mod events;
 pub mod explicit_rk;
+pub mod exponential_tableau;
 pub mod phi;
 pub mod rosenbrock;
 pub mod rosenbrock_tableau;
