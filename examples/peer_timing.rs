@@ -1,7 +1,7 @@
 //! Timing of the integration alone, for `bench/peers/peers.py`.
 //!
 //! ```text
-//! peer_timing traj  SOLVER TOL T_END REPS   # SOLVER: stiff | dp5
+//! peer_timing traj  SOLVER TOL T_END REPS   # SOLVER: stiff | exp | dp5
 //! peer_timing lyap  SOLVER TOL TRANSIENT HORIZON EXPONENTS
 //! ```
 //!
@@ -22,7 +22,8 @@ fn solver(s: &str) -> Solver {
     match s {
         "dp5" => Solver::Dp5,
         "stiff" => Solver::Stiff,
-        _ => panic!("solver: stiff | dp5"),
+        "exp" => Solver::Exp,
+        _ => panic!("solver: stiff | exp | dp5"),
     }
 }
 

@@ -71,6 +71,23 @@ pub trait System: Sync {
         }
     }
 
+    /// A constant matrix `L` (row-major `n × n`) that carries the stiffness:
+    /// `f(τ, y) = L y + N(τ, y)` with `N` non-stiff. Exponential integrators
+    /// treat `L y` exactly and only `N` explicitly.
+    ///
+    /// Default `None`: such an integrator then freezes the Jacobian at the
+    /// initial state, which is right for a system whose stiff part is linear.
+    fn linear_part(&self) -> Option<Vec<f64>> {
+        None
+    }
+
+    /// `tr J`, if it is the same at every `(τ, y)` (a constant rate of phase-space
+    /// volume contraction, Liouville). Lyapunov analyses then integrate it exactly
+    /// instead of by quadrature on the dense output.
+    fn constant_trace(&self) -> Option<f64> {
+        None
+    }
+
     /// Names of the state variables, in order (used for CSV/JSON columns).
     fn state_names(&self) -> Vec<String>;
 
@@ -106,6 +123,12 @@ impl<S: System + ?Sized> System for &S {
     }
     fn jacobian_time_derivative(&self, tau: f64, y: &[f64], djdt: &mut [f64]) {
         (**self).jacobian_time_derivative(tau, y, djdt)
+    }
+    fn linear_part(&self) -> Option<Vec<f64>> {
+        (**self).linear_part()
+    }
+    fn constant_trace(&self) -> Option<f64> {
+        (**self).constant_trace()
     }
     fn state_names(&self) -> Vec<String> {
         (**self).state_names()
@@ -146,6 +169,15 @@ pub(crate) mod checks {
             }
         }
         worst
+    }
+
+    /// `|tr J(τ, y) − constant_trace|` (the claim of [`System::constant_trace`]).
+    pub fn constant_trace_error<S: System>(sys: &S, tau: f64, y: &[f64]) -> f64 {
+        let n = sys.dim();
+        let mut jac = vec![0.0; n * n];
+        sys.jacobian(tau, y, &mut jac);
+        let trace: f64 = (0..n).map(|i| jac[i * n + i]).sum();
+        (trace - sys.constant_trace().expect("a constant trace")).abs()
     }
 
     /// Maximum scaled difference between an analytic override of

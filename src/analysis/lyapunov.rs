@@ -350,7 +350,8 @@ fn trace_at<S: System>(system: &S, tau: f64, y: &[f64], jac: &mut [f64]) -> f64 
     (0..n).map(|i| jac[i * n + i]).sum()
 }
 
-/// Advance to `target`, returning `∫ tr J dτ` over the steps taken (Gauss–Legendre on the dense output).
+/// Advance to `target`, returning `∫ tr J dτ` over the steps taken: exactly for a
+/// [constant trace](System::constant_trace), else by Gauss–Legendre on the dense output.
 fn advance_with_trace<S: System>(
     stepper: &mut dyn Stepper,
     system: &S,
@@ -360,6 +361,7 @@ fn advance_with_trace<S: System>(
     jac: &mut [f64],
 ) -> Result<f64, IntegrationError> {
     let mut integral = 0.0;
+    let constant = system.constant_trace();
     while stepper.t() != target {
         if *budget == 0 {
             return Err(IntegrationError::TooManySteps {
@@ -373,6 +375,10 @@ fn advance_with_trace<S: System>(
         stepper.step(target)?;
         let (a, b) = (stepper.t_prev(), stepper.t());
         let h = b - a;
+        if let Some(trace) = constant {
+            integral += trace * h;
+            continue;
+        }
         for (x, w) in GAUSS3_NODES.iter().zip(GAUSS3_WEIGHTS) {
             let tau = a + x * h;
             stepper.interpolate(tau, scratch);

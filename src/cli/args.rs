@@ -88,7 +88,8 @@ impl ModelArgs {
 /// Integrator choice and tolerances.
 #[derive(Debug, Clone, Args)]
 pub struct SolverArgs {
-    /// Integrator: `stiff` (Rodas5P, step set by accuracy) or `dp5` (Dormand–Prince 5(4), the paper's).
+    /// Integrator: `stiff` (Rodas5P, step set by accuracy), `exp` (exponential
+    /// Runge–Kutta of stiff order 4, no linear solves) or `dp5` (Dormand–Prince 5(4), the paper's).
     #[arg(long, value_enum, default_value_t = SolverChoice::Stiff)]
     pub solver: SolverChoice,
     /// Relative tolerance, in (0, 1).
@@ -106,6 +107,9 @@ pub enum SolverChoice {
     Stiff,
     /// Dormand–Prince 5(4).
     Dp5,
+    /// Exponential Runge–Kutta (Hochbruck–Ostermann, stiff order 4).
+    #[value(alias = "exprk4")]
+    Exp,
 }
 
 impl SolverArgs {
@@ -114,6 +118,7 @@ impl SolverArgs {
         match self.solver {
             SolverChoice::Stiff => Solver::Stiff,
             SolverChoice::Dp5 => Solver::Dp5,
+            SolverChoice::Exp => Solver::Exp,
         }
     }
     /// Library tolerances (validated later, with the other settings).

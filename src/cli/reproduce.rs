@@ -67,6 +67,7 @@ pub fn run(a: ReproduceArgs) -> Result<()> {
     settings.solver = match a.solver {
         super::args::SolverChoice::Stiff => Solver::Stiff,
         super::args::SolverChoice::Dp5 => Solver::Dp5,
+        super::args::SolverChoice::Exp => Solver::Exp,
     };
     if let Some(only) = &a.only {
         let mut set = BTreeSet::new();

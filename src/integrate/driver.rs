@@ -68,6 +68,7 @@ pub(crate) fn stats_since(now: StepStats, start: StepStats) -> StepStats {
         jacobian_evals: now.jacobian_evals - start.jacobian_evals,
         factorizations: now.factorizations - start.factorizations,
         linear_solves: now.linear_solves - start.linear_solves,
+        matrix_functions: now.matrix_functions - start.matrix_functions,
     }
 }
 

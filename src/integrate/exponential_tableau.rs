@@ -67,6 +67,13 @@ pub struct ExponentialTableau {
 /// `ψ_{2,2} = −ψ_{2,3} = ¼φ2,2`, `ψ_{2,4} = ψ_{2,5} = 0` leave the weight
 /// `4φ2 − 8φ3` of the `c = ½` stages free to split as `b̂2 = b̂3`; the main
 /// method puts it all on stage 5, the embedded one on stages 2 and 3 equally.
+/// Measured on the hybrid pendulum (one step from the attractor, h = 0.025…0.2)
+/// the estimate is 0.4–0.7 of the true local error of the velocities, under
+/// 1 % of that of the angles (which is smaller), and it does not see the
+/// error of the interface's internal state θp'' (local error O(h²), of size
+/// 2·10⁻⁴ h², from the quasi-static response of the stiff mode): the step is
+/// set by the pendulum's velocities. (Using `N(τ0 + h, y1)` in place of stage 4
+/// as the embedding, tried too, underestimates the velocities 100-fold.)
 ///
 /// **Continuous extension** (stiff order 3): the weights of stages 4 and 5 with
 /// `φ_j(θhL) θ^{j−1}` in place of `φ_j(hL)`, exact quadrature of the quadratic

@@ -15,6 +15,7 @@ pub mod control;
 pub mod driver;
 pub mod events;
 pub mod explicit_rk;
+pub mod exponential;
 pub mod exponential_tableau;
 pub mod phi;
 pub mod rosenbrock;
@@ -93,6 +94,9 @@ pub struct StepStats {
     pub factorizations: u64,
     /// Linear solves with a factored matrix (one per right-hand side vector).
     pub linear_solves: u64,
+    /// Evaluations of the φ-functions of a matrix (exponential integrators).
+    #[serde(default)]
+    pub matrix_functions: u64,
 }
 
 impl std::ops::AddAssign for StepStats {
@@ -103,6 +107,7 @@ impl std::ops::AddAssign for StepStats {
         self.jacobian_evals += o.jacobian_evals;
         self.factorizations += o.factorizations;
         self.linear_solves += o.linear_solves;
+        self.matrix_functions += o.matrix_functions;
     }
 }
 
@@ -115,6 +120,9 @@ pub enum Solver {
     /// Rodas5P Rosenbrock method (step set by accuracy; default).
     #[default]
     Stiff,
+    /// Exponential Runge–Kutta of stiff order 4 (Hochbruck–Ostermann): the
+    /// linear part exactly, the rest explicitly; no linear solves, no order reduction.
+    Exp,
 }
 
 impl std::fmt::Display for Solver {
@@ -122,6 +130,7 @@ impl std::fmt::Display for Solver {
         f.write_str(match self {
             Solver::Dp5 => "dp5",
             Solver::Stiff => "stiff",
+            Solver::Exp => "exp",
         })
     }
 }
@@ -175,6 +184,7 @@ pub fn make_stepper<'a, S: System + 'a>(
     Ok(match solver {
         Solver::Dp5 => Box::new(explicit_rk::Dopri5::new(system, t0, y0, tangent0, options)?),
         Solver::Stiff => Box::new(rosenbrock::Rodas5P::new(system, t0, y0, tangent0, options)?),
+        Solver::Exp => Box::new(exponential::ExpRk4::new(system, t0, y0, tangent0, options)?),
     })
 }
 

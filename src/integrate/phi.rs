@@ -188,7 +188,9 @@ mod tests {
             }
             v
         } else {
-            (0..40).map(|i| z.powi(i as i32) * inverse_factorial(i + k)).sum()
+            (0..40)
+                .map(|i| z.powi(i as i32) * inverse_factorial(i + k))
+                .sum()
         }
     }
 

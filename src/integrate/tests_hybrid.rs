@@ -209,6 +209,7 @@ fn rodas5p_work_snapshot_hybrid_mu_0_7() {
             jacobian_evals: 3468,
             factorizations: 3611,
             linear_solves: 28888,
+            matrix_functions: 0,
         }
     );
 }
@@ -224,6 +225,7 @@ fn dp5_work_snapshot_hybrid_mu_0_7() {
             jacobian_evals: 0,
             factorizations: 0,
             linear_solves: 0,
+            matrix_functions: 0,
         }
     );
 }

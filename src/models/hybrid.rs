@@ -202,6 +202,26 @@ impl System for HybridPendulum {
         djdt.iter_mut().for_each(|d| *d = 0.0);
     }
 
+    fn constant_trace(&self) -> Option<f64> {
+        Some(self.jacobian_trace())
+    }
+
+    /// `L` = the Jacobian without the gravity terms: the shift rows and the
+    /// rows `K` of the two highest derivatives. It holds the whole interface,
+    /// hence the stiff mode (eigenvalue ≈ −2365 at the paper's baseline); what
+    /// remains, `s (μ(τ) − g_c sin θc − g_p sin θp)`, varies on the pendulum's time scale.
+    fn linear_part(&self) -> Option<Vec<f64>> {
+        let n = self.n;
+        let mut l = vec![0.0; n * n];
+        l[1] = 1.0;
+        for i in 2..n - 1 {
+            l[i * n + i + 1] = 1.0;
+        }
+        l[n..2 * n].copy_from_slice(&self.k[..n]);
+        l[(n - 1) * n..].copy_from_slice(&self.k[n..]);
+        Some(l)
+    }
+
     fn state_names(&self) -> Vec<String> {
         let mut names: Vec<String> = vec![
             "theta_c".into(),
@@ -258,6 +278,7 @@ mod tests {
             (3.7, [2.0, -1.0, -2.5, 0.7, 9.0]),
         ] {
             assert!(checks::jacobian_fd_error(&h, tau, &x) < 1e-7);
+            assert!(checks::constant_trace_error(&h, tau, &x) < 1e-9);
             assert!(checks::second_derivative_fd_error(&h, tau, &x, &v) < 1e-6);
         }
     }

@@ -52,6 +52,10 @@ impl System for Lorenz {
         ]);
     }
 
+    fn constant_trace(&self) -> Option<f64> {
+        Some(-self.sigma - 1.0 - self.beta)
+    }
+
     fn time_derivative(&self, _tau: f64, _y: &[f64], dfdt: &mut [f64]) {
         dfdt.iter_mut().for_each(|d| *d = 0.0);
     }
@@ -79,6 +83,7 @@ mod tests {
         let l = Lorenz::default();
         let y = [1.0, -2.0, 20.0];
         assert!(checks::jacobian_fd_error(&l, 0.0, &y) < 1e-8);
+        assert!(checks::constant_trace_error(&l, 0.0, &y) < 1e-12);
         assert!(checks::second_derivative_fd_error(&l, 0.0, &y, &[0.5, 1.0, -2.0]) < 1e-7);
     }
 }

@@ -48,6 +48,15 @@ impl System for ReferencePendulum {
         djdt.iter_mut().for_each(|x| *x = 0.0);
     }
 
+    fn constant_trace(&self) -> Option<f64> {
+        Some(-3.0 * self.gamma)
+    }
+
+    /// `L = [[0, 1], [0, −3γ]]`: everything but gravity and forcing.
+    fn linear_part(&self) -> Option<Vec<f64>> {
+        Some(vec![0.0, 1.0, 0.0, -3.0 * self.gamma])
+    }
+
     fn state_names(&self) -> Vec<String> {
         vec!["theta".into(), "omega".into()]
     }
@@ -81,6 +90,7 @@ mod tests {
         let p = pendulum();
         for (tau, y) in [(0.3, [0.4, -1.1]), (7.0, [3.0, 2.5]), (-2.0, [-5.0, 0.0])] {
             assert!(checks::jacobian_fd_error(&p, tau, &y) < 1e-8);
+            assert!(checks::constant_trace_error(&p, tau, &y) < 1e-15);
             assert!(checks::second_derivative_fd_error(&p, tau, &y, &[0.7, -0.2]) < 1e-7);
         }
     }

@@ -1,0 +1,1155 @@
+//! Explicit exponential Runge–Kutta engine for `y' = L y + N(τ, y)` with a
+//! constant matrix `L` ([`System::linear_part`]), used with the
+//! Hochbruck–Ostermann tableau.
+//!
+//! In the form that avoids `e^{hL} y0` (Hochbruck & Ostermann, Acta Numerica 19
+//! (2010), Eq. 2.21), with `f0 = f(τ0, y0)`, `N_i = N(τ0 + c_i h, Y_i)` and
+//! `D_i = N_i − N_1`,
+//!
+//! ```text
+//! Y_i = y0 + h [ c_i φ1(c_i hL) f0 + Σ_{1<j<i} a_ij(hL) D_j ]
+//! y1  = y0 + h [ φ1(hL) f0 + Σ_{j>1} b_j(hL) D_j ],     err = h Σ_j (b_j − b̂_j)(hL) D_j
+//! ```
+//!
+//! (the rows of `a` sum to `c_i φ1(c_i hL)`, which turns the `N_1` terms into `f0`).
+//! `L` is treated exactly, so the stiff interface mode of the hybrid pendulum
+//! (eigenvalue ≈ −2365, all in `L`) limits neither stability nor accuracy, and
+//! the method has **no order reduction**: the step is set by the pendulum alone.
+//! Nothing is factored or solved; a step costs matrix–vector products with
+//! `n × n` coefficient matrices and five evaluations of `f`.
+//!
+//! # Coefficient matrices and step sizes
+//! The coefficients are matrix functions of `hL`, computed by
+//! [`phi_functions`](super::phi::phi_functions) (about 60 small matrix products).
+//! Step sizes are therefore taken from the grid `h = 2^{j/8}` (at most 9 % below
+//! what the controller proposes) and the coefficients of every grid step size
+//! used are cached, so they are computed once per size, not once per step. A
+//! step cut short to land on an output time is off the grid and computed fresh.
+//!
+//! # Tangent columns
+//! The variational equations `Y' = J Y = L Y + (J − L) Y` have the same linear
+//! part; the method is applied to the augmented system `(y, Y)` with the
+//! nonlinearity `(N(y), (J(y) − L) Y)`. The tangent is thus exactly the
+//! derivative of the discrete flow `y0 ↦ y1`.
+
+use std::cell::RefCell;
+use std::collections::HashMap;
+
+use super::control::{self, PiController, MIN_FACTOR, PI_BETA};
+use super::exponential_tableau::{
+    node_phi1, sum, Combination, ExponentialTableau, BASIS, HOCHBRUCK_OSTERMANN_4,
+};
+use super::phi::{phi_functions, PhiSet, PhiWorkspace};
+use super::{StepStats, Stepper, StepperOptions};
+use crate::error::IntegrationError;
+use crate::linalg::mat_vec;
+use crate::system::System;
+
+/// Smallest step allowed, relative to `|τ|` (as for the other steppers).
+const H_MIN_RELATIVE: f64 = 16.0 * f64::EPSILON;
+
+/// Step sizes per octave of the step-size grid.
+const LEVELS_PER_OCTAVE: f64 = 8.0;
+
+/// Grid step sizes whose coefficients are kept; beyond that the cache restarts.
+const CACHE_LIMIT: usize = 256;
+
+/// One row of the method in the `D` form: the coefficient of `f0` (if any) and
+/// the distinct coefficients with the stages they multiply.
+#[derive(Debug, Clone, Default)]
+struct Row {
+    f0: Option<usize>,
+    groups: Vec<(usize, Vec<usize>)>,
+}
+
+/// The tableau compiled once: distinct coefficient combinations, and which rows use them.
+#[derive(Debug, Clone)]
+struct Plan {
+    combinations: Vec<Combination>,
+    stages: Vec<Row>,
+    output: Row,
+    error: Row,
+}
+
+impl Plan {
+    fn new(tab: &ExponentialTableau) -> Self {
+        let mut combinations: Vec<Combination> = Vec::new();
+        let mut intern = |c: Combination| -> Option<usize> {
+            if c.iter().all(|w| *w == 0.0) {
+                return None;
+            }
+            Some(match combinations.iter().position(|x| *x == c) {
+                Some(p) => p,
+                None => {
+                    combinations.push(c);
+                    combinations.len() - 1
+                }
+            })
+        };
+        let mut row = |coefficients: &[Combination], f0: Combination| -> Row {
+            let mut r = Row {
+                f0: intern(f0),
+                groups: Vec::new(),
+            };
+            // Stage 1 enters through f0 only (D_1 = 0).
+            for (j, c) in coefficients.iter().enumerate().skip(1) {
+                if let Some(id) = intern(*c) {
+                    match r.groups.iter_mut().find(|(g, _)| *g == id) {
+                        Some((_, js)) => js.push(j),
+                        None => r.groups.push((id, vec![j])),
+                    }
+                }
+            }
+            r
+        };
+        let s = tab.stages;
+        let stages = (0..s)
+            .map(|i| row(&tab.a[i][..i], sum(&tab.a[i][..i])))
+            .collect();
+        let output = row(&tab.b[..s], node_phi1(1.0));
+        let mut e = [[0.0; BASIS]; super::exponential_tableau::MAX_STAGES];
+        for i in 0..s {
+            for w in 0..BASIS {
+                e[i][w] = tab.b[i][w] - tab.b_hat[i][w];
+            }
+        }
+        let error = row(&e[..s], sum(&e[..s]));
+        Plan {
+            combinations,
+            stages,
+            output,
+            error,
+        }
+    }
+}
+
+/// Buffers of one step attempt, allocated once.
+struct Workspace {
+    /// `D_i` of every stage, `stages × n(1+k)`.
+    d: Vec<f64>,
+    z_stage: Vec<f64>,
+    f_stage: Vec<f64>,
+    jac: Vec<f64>,
+    sum: Vec<f64>,
+    z_new: Vec<f64>,
+    err: Vec<f64>,
+}
+
+/// Exponential Runge–Kutta method of stiff order 4 with an order-3 embedded
+/// estimate (Hochbruck & Ostermann 2005), optionally carrying `k` tangent columns.
+pub struct ExpRk4<S: System> {
+    system: S,
+    tableau: &'static ExponentialTableau,
+    plan: Plan,
+    options: StepperOptions,
+    caps: Vec<f64>,
+    n: usize,
+    k: usize,
+    t: f64,
+    t_prev: f64,
+    /// Augmented state `(y, Y)`, `Y` column-major.
+    z: Vec<f64>,
+    y_prev: Vec<f64>,
+    /// The linear part `L`, row-major.
+    l: Vec<f64>,
+    start_valid: bool,
+    /// `(f(y0), J(y0) Y0)`.
+    f0: Vec<f64>,
+    /// `(N(y0), (J(y0) − L) Y0)`.
+    n0: Vec<f64>,
+    /// `J(y0) − L` (with tangents), to refresh the tangent parts of `f0`, `N0`
+    /// when [`Stepper::set_tangent`] replaces the columns.
+    jac0_minus_l: Vec<f64>,
+    /// Coefficient matrices for the step size `current_h` (`plan.combinations × n²`).
+    current: Vec<f64>,
+    current_h: f64,
+    current_key: Option<i64>,
+    cache: HashMap<i64, Vec<f64>>,
+    phi_full: PhiSet,
+    phi_half: PhiSet,
+    phi_work: PhiWorkspace,
+    work: Workspace,
+    /// Dense output of the last step: its size, `f0` and the stage `D_i` (state parts).
+    dense_h: f64,
+    dense_f0: Vec<f64>,
+    dense_d: Vec<f64>,
+    /// Scratch for [`Stepper::interpolate`], which takes `&self`.
+    dense_scratch: RefCell<(PhiSet, PhiSet, PhiWorkspace, Vec<f64>)>,
+    h_abs: f64,
+    direction: f64,
+    controller: PiController,
+    stats: StepStats,
+}
+
+/// What a row of the method acts on during one step.
+struct Operands<'a> {
+    n: usize,
+    m: usize,
+    coefficients: &'a [f64],
+    h: f64,
+    f0: &'a [f64],
+    d: &'a [f64],
+}
+
+impl Operands<'_> {
+    /// `out += h (row applied to f0 and the stage D's)`; `sum` is scratch.
+    fn apply(&self, row: &Row, sum: &mut [f64], out: &mut [f64]) {
+        let (n, m, h) = (self.n, self.m, self.h);
+        let nn = n * n;
+        let matrix = |c: usize| &self.coefficients[c * nn..(c + 1) * nn];
+        if let Some(c) = row.f0 {
+            add_product(n, matrix(c), h, self.f0, out);
+        }
+        for (c, js) in &row.groups {
+            let stage = |j: usize| &self.d[j * m..(j + 1) * m];
+            if let [j] = js[..] {
+                add_product(n, matrix(*c), h, stage(j), out);
+            } else {
+                sum.copy_from_slice(stage(js[0]));
+                for &j in &js[1..] {
+                    for (s, x) in sum.iter_mut().zip(stage(j)) {
+                        *s += x;
+                    }
+                }
+                add_product(n, matrix(*c), h, sum, out);
+            }
+        }
+    }
+}
+
+/// `y += h A x` for the `n`-blocks of augmented vectors.
+#[inline]
+fn add_product(n: usize, a: &[f64], h: f64, x: &[f64], y: &mut [f64]) {
+    for (xb, yb) in x.chunks_exact(n).zip(y.chunks_exact_mut(n)) {
+        for i in 0..n {
+            let row = &a[i * n..(i + 1) * n];
+            let dot: f64 = row.iter().zip(xb).map(|(r, v)| r * v).sum();
+            yb[i] += h * dot;
+        }
+    }
+}
+
+impl<S: System> ExpRk4<S> {
+    /// Stepper for `system` at `(t0, y0)` with tangent columns `tangent0`
+    /// (`n × k` column-major, empty for none).
+    ///
+    /// The linear part is [`System::linear_part`], or the Jacobian at `(t0, y0)`
+    /// if the system gives none.
+    ///
+    /// # Errors
+    /// [`IntegrationError::InvalidSetting`] for invalid tolerances, step
+    /// settings, mismatched lengths or a non-finite linear part.
+    pub fn new(
+        system: S,
+        t0: f64,
+        y0: &[f64],
+        tangent0: &[f64],
+        options: StepperOptions,
+    ) -> Result<Self, IntegrationError> {
+        let n = system.dim();
+        super::validate(n, y0, tangent0, &options)?;
+        if !t0.is_finite() {
+            return Err(IntegrationError::InvalidSetting {
+                name: "t0",
+                value: t0.to_string(),
+                expected: "a finite number",
+            });
+        }
+        let l = match system.linear_part() {
+            Some(l) => l,
+            None => {
+                let mut j = vec![0.0; n * n];
+                system.jacobian(t0, y0, &mut j);
+                j
+            }
+        };
+        if l.len() != n * n || !l.iter().all(|x| x.is_finite()) {
+            return Err(IntegrationError::InvalidSetting {
+                name: "linear_part",
+                value: format!("{} entries", l.len()),
+                expected: "n × n finite numbers",
+            });
+        }
+        let tableau = &HOCHBRUCK_OSTERMANN_4;
+        let plan = Plan::new(tableau);
+        let k = tangent0.len().checked_div(n).unwrap_or(0);
+        let m = n * (1 + k);
+        let mut z = Vec::with_capacity(m);
+        z.extend_from_slice(y0);
+        z.extend_from_slice(tangent0);
+        let caps = control::angle_caps(&system);
+        let coefficients = plan.combinations.len() * n * n;
+        Ok(ExpRk4 {
+            system,
+            tableau,
+            options,
+            caps,
+            n,
+            k,
+            t: t0,
+            t_prev: t0,
+            z,
+            y_prev: y0.to_vec(),
+            l,
+            start_valid: false,
+            f0: vec![0.0; m],
+            n0: vec![0.0; m],
+            jac0_minus_l: vec![0.0; if k > 0 { n * n } else { 0 }],
+            current: vec![0.0; coefficients],
+            current_h: f64::NAN,
+            current_key: None,
+            cache: HashMap::new(),
+            phi_full: PhiSet::zeros(n),
+            phi_half: PhiSet::zeros(n),
+            phi_work: PhiWorkspace::new(n),
+            work: Workspace {
+                d: vec![0.0; tableau.stages * m],
+                z_stage: vec![0.0; m],
+                f_stage: vec![0.0; n],
+                jac: vec![0.0; n * n],
+                sum: vec![0.0; m],
+                z_new: vec![0.0; m],
+                err: vec![0.0; m],
+            },
+            dense_h: 0.0,
+            dense_f0: vec![0.0; n],
+            dense_d: vec![0.0; tableau.stages * n],
+            dense_scratch: RefCell::new((
+                PhiSet::zeros(n),
+                PhiSet::zeros(n),
+                PhiWorkspace::new(n),
+                vec![0.0; 4 * n],
+            )),
+            plan,
+            h_abs: 0.0,
+            direction: 1.0,
+            controller: PiController::new(tableau.embedded_order, PI_BETA),
+            stats: StepStats::default(),
+        })
+    }
+
+    fn controlled_len(&self) -> usize {
+        if self.options.tangent_error_control {
+            self.z.len()
+        } else {
+            self.n
+        }
+    }
+
+    fn non_finite(&self) -> IntegrationError {
+        IntegrationError::NonFiniteState {
+            tau: self.t,
+            state: self.z[..self.n].to_vec(),
+        }
+    }
+
+    /// `N_aug` at `(τ, z)` into `out`, given `f(τ, y)` in `f_y` (and, with
+    /// tangents, `J(τ, y) − L` in `jac_minus_l`).
+    fn nonlinearity(&self, z: &[f64], f_y: &[f64], jac_minus_l: &[f64], out: &mut [f64]) {
+        let n = self.n;
+        mat_vec(n, &self.l, &z[..n], &mut out[..n]);
+        for (o, f) in out[..n].iter_mut().zip(f_y) {
+            *o = f - *o;
+        }
+        for c in 0..self.k {
+            let cols = (1 + c) * n..(2 + c) * n;
+            mat_vec(n, jac_minus_l, &z[cols.clone()], &mut out[cols]);
+        }
+    }
+
+    /// `f0`, `N0` at the step start, once per accepted step.
+    fn ensure_start(&mut self) -> Result<(), IntegrationError> {
+        if self.start_valid {
+            return Ok(());
+        }
+        let n = self.n;
+        let mut f = std::mem::take(&mut self.work.f_stage);
+        let mut jac = std::mem::take(&mut self.work.jac);
+        self.system.rhs(self.t, &self.z[..n], &mut f);
+        self.stats.rhs_evals += 1;
+        if self.k > 0 {
+            self.system.jacobian(self.t, &self.z[..n], &mut jac);
+            self.stats.jacobian_evals += 1;
+            for (j, l) in jac.iter_mut().zip(&self.l) {
+                *j -= l;
+            }
+        }
+        // f0 tangent part J Y0 = (J − L) Y0 + L Y0.
+        for c in 0..self.k {
+            let cols = (1 + c) * n..(2 + c) * n;
+            let (col, out) = (&self.z[cols.clone()], &mut self.f0[cols]);
+            mat_vec(n, &self.l, col, out);
+            for (i, o) in out.iter_mut().enumerate() {
+                let row = &jac[i * n..(i + 1) * n];
+                *o += row.iter().zip(col).map(|(a, b)| a * b).sum::<f64>();
+            }
+        }
+        self.f0[..n].copy_from_slice(&f);
+        let mut n0 = std::mem::take(&mut self.n0);
+        self.nonlinearity(&self.z, &f, &jac, &mut n0);
+        self.n0 = n0;
+        if self.k > 0 {
+            self.jac0_minus_l.copy_from_slice(&jac);
+        }
+        self.work.f_stage = f;
+        self.work.jac = jac;
+        if !(self.f0.iter().all(|x| x.is_finite()) && self.n0.iter().all(|x| x.is_finite())) {
+            return Err(self.non_finite());
+        }
+        self.start_valid = true;
+        Ok(())
+    }
+
+    /// Make `current` hold the coefficient matrices for the signed step `h`
+    /// (`key`: its grid level, `None` off the grid).
+    fn prepare(&mut self, h: f64, key: Option<i64>) -> Result<(), IntegrationError> {
+        if key.is_some() && key == self.current_key || key.is_none() && h == self.current_h {
+            return Ok(());
+        }
+        if let Some(old) = self.current_key.take() {
+            if self.cache.len() >= CACHE_LIMIT {
+                self.cache.clear();
+            }
+            let fresh = vec![0.0; self.current.len()];
+            self.cache
+                .insert(old, std::mem::replace(&mut self.current, fresh));
+        }
+        self.current_h = h;
+        self.current_key = key;
+        if let Some(cached) = key.and_then(|k| self.cache.remove(&k)) {
+            self.current = cached;
+            return Ok(());
+        }
+        phi_functions(
+            &self.l,
+            h,
+            &mut self.phi_full,
+            &mut self.phi_half,
+            &mut self.phi_work,
+        );
+        self.stats.matrix_functions += 1;
+        let nn = self.n * self.n;
+        let basis: [&[f64]; BASIS] = [
+            &self.phi_half.phi[1],
+            &self.phi_half.phi[2],
+            &self.phi_half.phi[3],
+            &self.phi_full.phi[1],
+            &self.phi_full.phi[2],
+            &self.phi_full.phi[3],
+        ];
+        for (c, weights) in self.plan.combinations.iter().enumerate() {
+            let dst = &mut self.current[c * nn..(c + 1) * nn];
+            dst.iter_mut().for_each(|x| *x = 0.0);
+            for (w, m) in weights.iter().zip(basis) {
+                if *w != 0.0 {
+                    for (x, v) in dst.iter_mut().zip(m) {
+                        *x += w * v;
+                    }
+                }
+            }
+        }
+        if !self.current.iter().all(|x| x.is_finite()) {
+            self.current_key = None;
+            self.current_h = f64::NAN;
+            return Err(self.non_finite());
+        }
+        Ok(())
+    }
+
+    /// Stages, solution and error estimate of a step of signed size `h` (the
+    /// coefficients must be prepared); returns the scaled error norm.
+    fn attempt(&mut self, h: f64) -> f64 {
+        let (n, k) = (self.n, self.k);
+        let m = n * (1 + k);
+        let tab = self.tableau;
+        let t0 = self.t;
+        let mut work = std::mem::replace(
+            &mut self.work,
+            Workspace {
+                d: Vec::new(),
+                z_stage: Vec::new(),
+                f_stage: Vec::new(),
+                jac: Vec::new(),
+                sum: Vec::new(),
+                z_new: Vec::new(),
+                err: Vec::new(),
+            },
+        );
+        work.d[..m].iter_mut().for_each(|x| *x = 0.0);
+        for i in 1..tab.stages {
+            work.z_stage.copy_from_slice(&self.z);
+            let ops = Operands {
+                n,
+                m,
+                coefficients: &self.current,
+                h,
+                f0: &self.f0,
+                d: &work.d,
+            };
+            ops.apply(&self.plan.stages[i], &mut work.sum, &mut work.z_stage);
+            let ti = if tab.nodes[i] == 1.0 {
+                t0 + h
+            } else {
+                t0 + tab.nodes[i] * h
+            };
+            self.system.rhs(ti, &work.z_stage[..n], &mut work.f_stage);
+            self.stats.rhs_evals += 1;
+            if k > 0 {
+                self.system.jacobian(ti, &work.z_stage[..n], &mut work.jac);
+                self.stats.jacobian_evals += 1;
+                for (j, l) in work.jac.iter_mut().zip(&self.l) {
+                    *j -= l;
+                }
+            }
+            let di = &mut work.d[i * m..(i + 1) * m];
+            self.nonlinearity(&work.z_stage, &work.f_stage, &work.jac, di);
+            for (x, n0) in di.iter_mut().zip(&self.n0) {
+                *x -= n0;
+            }
+        }
+        work.z_new.copy_from_slice(&self.z);
+        work.err.iter_mut().for_each(|x| *x = 0.0);
+        let ops = Operands {
+            n,
+            m,
+            coefficients: &self.current,
+            h,
+            f0: &self.f0,
+            d: &work.d,
+        };
+        ops.apply(&self.plan.output, &mut work.sum, &mut work.z_new);
+        ops.apply(&self.plan.error, &mut work.sum, &mut work.err);
+        let norm = if work.z_new.iter().all(|x| x.is_finite()) {
+            control::error_norm(
+                &work.err,
+                &self.z,
+                &work.z_new,
+                self.options.tolerances,
+                self.controlled_len(),
+                &self.caps,
+            )
+        } else {
+            f64::INFINITY
+        };
+        self.work = work;
+        norm
+    }
+
+    fn accept(&mut self, t_new: f64, h: f64) {
+        let (n, m) = (self.n, self.z.len());
+        self.y_prev.copy_from_slice(&self.z[..n]);
+        self.dense_h = h;
+        self.dense_f0.copy_from_slice(&self.f0[..n]);
+        for i in 0..self.tableau.stages {
+            self.dense_d[i * n..(i + 1) * n].copy_from_slice(&self.work.d[i * m..i * m + n]);
+        }
+        self.z.copy_from_slice(&self.work.z_new);
+        self.t_prev = self.t;
+        self.t = t_new;
+        self.start_valid = false;
+        self.stats.accepted += 1;
+    }
+
+    /// Grid level and step size at or below `h_abs`.
+    fn grid(h_abs: f64) -> (i64, f64) {
+        let level = (LEVELS_PER_OCTAVE * h_abs.log2()).floor();
+        let h = (level / LEVELS_PER_OCTAVE).exp2();
+        // Guard against log2/exp2 rounding putting the grid value above h_abs.
+        if h > h_abs {
+            let level = level - 1.0;
+            (level as i64, (level / LEVELS_PER_OCTAVE).exp2())
+        } else {
+            (level as i64, h)
+        }
+    }
+
+    /// One step of exactly `h` (signed) without error control; returns the
+    /// scaled error norm. Used by the convergence tests.
+    #[cfg(test)]
+    pub(crate) fn step_fixed(&mut self, h: f64) -> Result<f64, IntegrationError> {
+        self.ensure_start()?;
+        self.prepare(h, None)?;
+        let err = self.attempt(h);
+        self.accept(self.t + h, h);
+        Ok(err)
+    }
+
+    fn step_too_small(&self, h: f64, h_min: f64) -> IntegrationError {
+        IntegrationError::StepSizeTooSmall {
+            tau: self.t,
+            h,
+            h_min,
+            state: self.z[..self.n].to_vec(),
+        }
+    }
+}
+
+impl<S: System> Stepper for ExpRk4<S> {
+    fn dim(&self) -> usize {
+        self.n
+    }
+
+    fn tangent_columns(&self) -> usize {
+        self.k
+    }
+
+    fn t(&self) -> f64 {
+        self.t
+    }
+
+    fn t_prev(&self) -> f64 {
+        self.t_prev
+    }
+
+    fn state(&self) -> &[f64] {
+        &self.z[..self.n]
+    }
+
+    fn tangent(&self) -> &[f64] {
+        &self.z[self.n..]
+    }
+
+    /// # Panics
+    /// If `tangent.len() != n k`.
+    fn set_tangent(&mut self, tangent: &[f64]) {
+        assert_eq!(tangent.len(), self.n * self.k, "tangent length must be n k");
+        self.z[self.n..].copy_from_slice(tangent);
+        if self.start_valid {
+            // N0 = (J0 − L) Y0 and f0 = N0 + L Y0 for the new columns.
+            let n = self.n;
+            for c in 0..self.k {
+                let cols = (1 + c) * n..(2 + c) * n;
+                mat_vec(
+                    n,
+                    &self.jac0_minus_l,
+                    &self.z[cols.clone()],
+                    &mut self.n0[cols.clone()],
+                );
+                mat_vec(
+                    n,
+                    &self.l,
+                    &self.z[cols.clone()],
+                    &mut self.f0[cols.clone()],
+                );
+                for (f, x) in self.f0[cols.clone()].iter_mut().zip(&self.n0[cols]) {
+                    *f += x;
+                }
+            }
+        }
+    }
+
+    /// One accepted step towards `t_limit` (a no-op if `t_limit == t()`).
+    ///
+    /// # Errors
+    /// - [`IntegrationError::NonFiniteState`]: `f` non-finite at the step
+    ///   start, non-finite coefficients, or attempts non-finite down to the step floor;
+    /// - [`IntegrationError::StepSizeTooSmall`]: `|h| < 16 ε |τ|`.
+    fn step(&mut self, t_limit: f64) -> Result<(), IntegrationError> {
+        if t_limit.is_nan() {
+            return Err(IntegrationError::InvalidSetting {
+                name: "t_limit",
+                value: t_limit.to_string(),
+                expected: "a number",
+            });
+        }
+        if t_limit == self.t {
+            return Ok(());
+        }
+        let direction = (t_limit - self.t).signum();
+        self.ensure_start()?;
+        if self.h_abs == 0.0 || direction != self.direction {
+            let h_max = self.options.h_max;
+            self.h_abs = match self.options.h_init {
+                Some(h) => h.min(h_max),
+                None => {
+                    let n = self.n;
+                    let sys = &self.system;
+                    self.stats.rhs_evals += 1;
+                    control::initial_step(
+                        self.t,
+                        &self.z[..n],
+                        &self.f0[..n],
+                        direction,
+                        self.tableau.embedded_order,
+                        self.options.tolerances,
+                        h_max,
+                        |t, y, out| sys.rhs(t, y, out),
+                    )
+                }
+            };
+            self.direction = direction;
+            self.controller = PiController::new(self.tableau.embedded_order, PI_BETA);
+        }
+
+        let h_min = H_MIN_RELATIVE * self.t.abs() + f64::MIN_POSITIVE;
+        let mut non_finite = false;
+        loop {
+            let remaining = (t_limit - self.t).abs();
+            let proposed = self.h_abs.min(self.options.h_max);
+            let last = 1.01 * proposed >= remaining;
+            let (h_abs, key) = if last {
+                (remaining, None)
+            } else {
+                let (level, h) = Self::grid(proposed);
+                (h, Some(2 * level + i64::from(direction < 0.0)))
+            };
+            if !last && h_abs < h_min {
+                return Err(if non_finite {
+                    self.non_finite()
+                } else {
+                    self.step_too_small(direction * h_abs, h_min)
+                });
+            }
+            let h = direction * h_abs;
+            self.prepare(h, key)?;
+            let err = self.attempt(h);
+            let decision = self.controller.decide(h_abs, err);
+            if decision.accept {
+                self.accept(if last { t_limit } else { self.t + h }, h);
+                self.h_abs = decision.h_next;
+                return Ok(());
+            }
+            self.stats.rejected += 1;
+            if err.is_finite() {
+                self.h_abs = decision.h_next;
+            } else {
+                non_finite = true;
+                self.h_abs = h_abs * MIN_FACTOR;
+            }
+            if last && self.h_abs < h_min {
+                return Err(if non_finite {
+                    self.non_finite()
+                } else {
+                    self.step_too_small(direction * self.h_abs, h_min)
+                });
+            }
+        }
+    }
+
+    /// Continuous extension of stiff order 3 (see the tableau):
+    /// `y(τ0 + θh) = y0 + θh [φ1(θhL)(f0 + w_1) + φ2(θhL) w_2 + φ3(θhL) w_3]`,
+    /// `w_j = θ^{j−1} Σ_i dense[i][j−1] D_i`.
+    fn interpolate(&self, t: f64, out: &mut [f64]) {
+        let n = self.n;
+        let h = self.dense_h;
+        if h == 0.0 || t == self.t {
+            out[..n].copy_from_slice(&self.z[..n]);
+            return;
+        }
+        let theta = (t - self.t_prev) / h;
+        if theta == 0.0 {
+            out[..n].copy_from_slice(&self.y_prev);
+            return;
+        }
+        let mut guard = self.dense_scratch.borrow_mut();
+        let (full, half, ws, w) = &mut *guard;
+        phi_functions(&self.l, theta * h, full, half, ws);
+        let (w_all, v) = w.split_at_mut(3 * n);
+        w_all.iter_mut().for_each(|x| *x = 0.0);
+        for (i, d) in self
+            .tableau
+            .dense
+            .iter()
+            .enumerate()
+            .take(self.tableau.stages)
+        {
+            let di = &self.dense_d[i * n..(i + 1) * n];
+            for (j, weight) in d.iter().enumerate() {
+                if *weight != 0.0 {
+                    let scale = weight * theta.powi(j as i32);
+                    for (x, y) in w_all[j * n..(j + 1) * n].iter_mut().zip(di) {
+                        *x += scale * y;
+                    }
+                }
+            }
+        }
+        for (x, f) in w_all[..n].iter_mut().zip(&self.dense_f0) {
+            *x += f;
+        }
+        out[..n].copy_from_slice(&self.y_prev);
+        for j in 0..3 {
+            mat_vec(n, &full.phi[j + 1], &w_all[j * n..(j + 1) * n], v);
+            for (o, x) in out[..n].iter_mut().zip(v.iter()) {
+                *o += theta * h * x;
+            }
+        }
+    }
+
+    fn stats(&self) -> StepStats {
+        self.stats
+    }
+
+    fn max_steps(&self) -> u64 {
+        self.options.max_steps
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::integrate::{integrate_to, make_stepper, Solver, Tolerances};
+    use crate::models::{HybridPendulum, Parameters};
+
+    fn opts(tol: f64) -> StepperOptions {
+        StepperOptions {
+            tolerances: Tolerances {
+                rtol: tol,
+                atol: tol,
+            },
+            ..StepperOptions::default()
+        }
+    }
+
+    /// Prothero–Robinson `y' = λ (y − sin τ) + cos τ`, `y = sin τ`, split as
+    /// `L = λ`, `N = −λ sin τ + cos τ` (a stiff, purely time-dependent forcing).
+    struct ProtheroRobinson {
+        lambda: f64,
+    }
+
+    impl System for ProtheroRobinson {
+        fn dim(&self) -> usize {
+            1
+        }
+        fn rhs(&self, t: f64, y: &[f64], d: &mut [f64]) {
+            d[0] = self.lambda * (y[0] - t.sin()) + t.cos();
+        }
+        fn jacobian(&self, _t: f64, _y: &[f64], j: &mut [f64]) {
+            j[0] = self.lambda;
+        }
+        fn linear_part(&self) -> Option<Vec<f64>> {
+            Some(vec![self.lambda])
+        }
+        fn state_names(&self) -> Vec<String> {
+            vec!["y".into()]
+        }
+    }
+
+    fn hybrid(mu_bar: f64) -> HybridPendulum {
+        Parameters {
+            mu_bar,
+            ..Parameters::default()
+        }
+        .hybrid()
+        .unwrap()
+    }
+
+    /// A state on the hybrid's attractor at μ̄ = 0.7 (three periods from a
+    /// rigid start, so the interface's fast transient has died out), by Rodas5P at 1e-13.
+    fn settled_hybrid_state(sys: &HybridPendulum) -> Vec<f64> {
+        let mut st = make_stepper(
+            Solver::Stiff,
+            sys,
+            0.0,
+            &sys.initial_state(0.3, 0.0),
+            &[],
+            opts(1e-13),
+        )
+        .unwrap();
+        integrate_to(st.as_mut(), 6.0 * std::f64::consts::PI).unwrap();
+        st.state().to_vec()
+    }
+
+    fn reference_solution(sys: &HybridPendulum, y0: &[f64], t_end: f64) -> Vec<f64> {
+        let mut st = make_stepper(Solver::Stiff, sys, 0.0, y0, &[], opts(1e-13)).unwrap();
+        integrate_to(st.as_mut(), t_end).unwrap();
+        st.state().to_vec()
+    }
+
+    fn fixed_run<S: System>(
+        sys: S,
+        y0: &[f64],
+        tangent0: &[f64],
+        t_end: f64,
+        steps: usize,
+    ) -> ExpRk4<S> {
+        let mut st = ExpRk4::new(sys, 0.0, y0, tangent0, opts(1e-6)).unwrap();
+        let h = t_end / steps as f64;
+        for _ in 0..steps {
+            st.step_fixed(h).unwrap();
+        }
+        st
+    }
+
+    fn orders(errors: &[f64]) -> Vec<f64> {
+        errors.windows(2).map(|w| (w[0] / w[1]).log2()).collect()
+    }
+
+    #[test]
+    fn plan_shares_coefficients_between_stages() {
+        let plan = Plan::new(&HOCHBRUCK_OSTERMANN_4);
+        // a42 = a43 and a52 = a53 are applied to D2 + D3 at once.
+        assert_eq!(plan.stages[3].groups.len(), 1);
+        assert_eq!(plan.stages[3].groups[0].1, vec![1, 2]);
+        assert_eq!(plan.stages[4].groups.len(), 2);
+        // The error estimate has no f0 term (Σ(b − b̂) = 0).
+        assert!(plan.error.f0.is_none());
+    }
+
+    #[test]
+    fn linear_systems_are_integrated_exactly_in_one_step() {
+        // y' = λ y with the whole right-hand side in L: y1 = e^{hλ} y0 for any h.
+        struct Decay;
+        impl System for Decay {
+            fn dim(&self) -> usize {
+                1
+            }
+            fn rhs(&self, _t: f64, y: &[f64], d: &mut [f64]) {
+                d[0] = -2365.0 * y[0];
+            }
+            fn jacobian(&self, _t: f64, _y: &[f64], j: &mut [f64]) {
+                j[0] = -2365.0;
+            }
+            fn state_names(&self) -> Vec<String> {
+                vec!["y".into()]
+            }
+        }
+        for h in [1e-4, 0.01, 0.3] {
+            let st = fixed_run(Decay, &[1.0], &[], h, 1);
+            let want = (-2365.0 * h).exp();
+            // Exact up to rounding relative to y0 (the form y0 + hφ1(hL) f0 cancels
+            // to e^{hλ} y0, so a tiny result carries an absolute, not relative, roundoff).
+            let got = st.state()[0];
+            assert!(
+                (got - want).abs() <= 4.0 * f64::EPSILON,
+                "h = {h}: {got} vs {want}"
+            );
+        }
+    }
+
+    #[test]
+    fn time_dependent_forcing_converges_with_order_four() {
+        let t_end = 2.0;
+        let errs: Vec<f64> = [8, 16, 32, 64]
+            .iter()
+            .map(|&s| {
+                let st = fixed_run(ProtheroRobinson { lambda: -1.0 }, &[0.0], &[], t_end, s);
+                (st.state()[0] - t_end.sin()).abs()
+            })
+            .collect();
+        let p = orders(&errs);
+        assert!(
+            p.iter().all(|&q| (3.8..4.4).contains(&q)),
+            "errors {errs:?}, orders {p:?}"
+        );
+        // Very stiff (h|λ| ≥ 3·10⁴): the forcing −λ sin τ is huge, yet the
+        // solution is followed to within 1e-8 at every step size.
+        for s in [8, 64] {
+            let st = fixed_run(ProtheroRobinson { lambda: -1e6 }, &[0.0], &[], t_end, s);
+            let err = (st.state()[0] - t_end.sin()).abs();
+            assert!(err < 1e-8, "{s} steps: error {err}");
+        }
+    }
+
+    #[test]
+    fn hybrid_pendulum_converges_with_order_four() {
+        let sys = hybrid(0.7);
+        let y0 = settled_hybrid_state(&sys);
+        let t_end = 10.0;
+        let exact = reference_solution(&sys, &y0, t_end);
+        let errs: Vec<f64> = [100, 200, 400, 800]
+            .iter()
+            .map(|&s| {
+                let st = fixed_run(&sys, &y0, &[], t_end, s);
+                st.state()
+                    .iter()
+                    .zip(&exact)
+                    .take(4)
+                    .map(|(a, b)| (a - b).abs())
+                    .fold(0.0, f64::max)
+            })
+            .collect();
+        let p = orders(&errs);
+        // h|λ| runs from 237 down to 30: the whole range where Rodas5P loses order.
+        assert!(
+            p.iter().all(|&q| (3.8..4.3).contains(&q)),
+            "errors {errs:?}, orders {p:?}"
+        );
+    }
+
+    #[test]
+    fn tangent_is_the_derivative_of_the_discrete_flow() {
+        let sys = hybrid(1.2);
+        let y0 = settled_hybrid_state(&sys);
+        let n = 5;
+        let identity: Vec<f64> = (0..n * n)
+            .map(|i| f64::from(u8::from(i % (n + 1) == 0)))
+            .collect();
+        let (t_end, steps) = (0.6, 6);
+        let st = fixed_run(&sys, &y0, &identity, t_end, steps);
+        let tangent = st.tangent().to_vec();
+        for c in 0..n {
+            let eps = 1e-6;
+            let mut yp = y0.clone();
+            let mut ym = y0.clone();
+            yp[c] += eps;
+            ym[c] -= eps;
+            let fp = fixed_run(&sys, &yp, &[], t_end, steps);
+            let fm = fixed_run(&sys, &ym, &[], t_end, steps);
+            for i in 0..n {
+                let fd = (fp.state()[i] - fm.state()[i]) / (2.0 * eps);
+                let exact = tangent[c * n + i];
+                assert!(
+                    (fd - exact).abs() < 1e-6 * (1.0 + exact.abs()),
+                    "∂y{i}/∂y0_{c}: tangent {exact}, finite difference {fd}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn set_tangent_refreshes_the_step_start() {
+        // Replacing the columns mid-run must give the same step as starting with them.
+        let sys = hybrid(1.2);
+        let y0 = settled_hybrid_state(&sys);
+        let cols = [1.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0];
+        let mut a = ExpRk4::new(&sys, 0.0, &y0, &[0.0; 10], opts(1e-8)).unwrap();
+        a.step_fixed(0.05).unwrap();
+        let mut b = ExpRk4::new(&sys, 0.05, a.state(), &cols, opts(1e-8)).unwrap();
+        a.set_tangent(&cols);
+        a.step_fixed(0.05).unwrap();
+        b.step_fixed(0.05).unwrap();
+        for (x, y) in a.tangent().iter().zip(b.tangent()) {
+            assert!((x - y).abs() < 1e-14 * (1.0 + y.abs()), "{x} vs {y}");
+        }
+    }
+
+    #[test]
+    fn dense_output_has_local_order_four() {
+        // One step from a point on the attractor; the error of y(τ0 + h/2).
+        let sys = hybrid(0.7);
+        let y0 = settled_hybrid_state(&sys);
+        let errs: Vec<f64> = [0.2, 0.1, 0.05, 0.025]
+            .iter()
+            .map(|&h| {
+                let st = fixed_run(&sys, &y0, &[], h, 1);
+                let mut mid = vec![0.0; 5];
+                st.interpolate(0.5 * h, &mut mid);
+                let exact = reference_solution(&sys, &y0, 0.5 * h);
+                mid.iter()
+                    .zip(&exact)
+                    .take(4)
+                    .map(|(a, b)| (a - b).abs())
+                    .fold(0.0, f64::max)
+            })
+            .collect();
+        // Stiff order 3: local error O(h⁴), here below 2.5e-3 h⁴ from h = 0.2 to
+        // 0.025 (an O(h³) error anchored at h = 0.2 would break the bound at 0.025).
+        for (h, e) in [0.2f64, 0.1, 0.05, 0.025].iter().zip(&errs) {
+            assert!(
+                *e < 2.5e-3 * h.powi(4),
+                "h = {h}: error {e} (all: {errs:?})"
+            );
+        }
+        // And it is continuous at both ends of a step.
+        let st = fixed_run(&sys, &y0, &[], 0.1, 1);
+        let mut end = vec![0.0; 5];
+        st.interpolate(0.1, &mut end);
+        assert_eq!(end, st.state());
+        st.interpolate(0.0, &mut end);
+        assert_eq!(end, y0);
+    }
+
+    #[test]
+    fn grid_step_sizes_are_computed_once() {
+        let sys = hybrid(0.7);
+        let mut st = ExpRk4::new(&sys, 0.0, &sys.initial_state(0.0, 0.0), &[], opts(1e-8)).unwrap();
+        while st.t() < 200.0 {
+            st.step(200.0).unwrap();
+        }
+        let s = st.stats();
+        assert!(s.accepted > 1000, "{s:?}");
+        assert!(s.matrix_functions * 20 < s.accepted + s.rejected, "{s:?}");
+        assert_eq!(s.factorizations + s.linear_solves, 0);
+    }
+
+    #[test]
+    fn adaptive_hybrid_run_agrees_with_rodas5p() {
+        let sys = hybrid(0.7);
+        let y0 = settled_hybrid_state(&sys);
+        let exact = reference_solution(&sys, &y0, 50.0);
+        let mut st = ExpRk4::new(&sys, 0.0, &y0, &[], opts(1e-10)).unwrap();
+        integrate_to(&mut st, 50.0).unwrap();
+        let err = st
+            .state()
+            .iter()
+            .zip(&exact)
+            .take(4)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        // Measured 9.8e-8 with 2024 steps: the estimate follows the velocities'
+        // local error (see the tableau), and the global error over 50 time units
+        // is ~10³ times the tolerance; Rodas5P at this tolerance is ~10⁴ times closer.
+        assert!(err < 3e-7, "error {err}, {:?}", st.stats());
+    }
+
+    #[test]
+    fn work_snapshot_hybrid_mu_0_7() {
+        // Step control snapshot (see integrate/tests_hybrid.rs for the policy).
+        let sys = hybrid(0.7);
+        let mut st = ExpRk4::new(&sys, 0.0, &sys.initial_state(0.0, 0.0), &[], opts(1e-7)).unwrap();
+        integrate_to(&mut st, 200.0).unwrap();
+        assert_eq!(
+            st.stats(),
+            StepStats {
+                accepted: 1598,
+                rejected: 182,
+                rhs_evals: 8719,
+                jacobian_evals: 0,
+                factorizations: 0,
+                linear_solves: 0,
+                matrix_functions: 24,
+            }
+        );
+    }
+
+    #[test]
+    fn failures_are_typed_errors() {
+        struct Nan;
+        impl System for Nan {
+            fn dim(&self) -> usize {
+                1
+            }
+            fn rhs(&self, _t: f64, _y: &[f64], d: &mut [f64]) {
+                d[0] = f64::NAN;
+            }
+            fn jacobian(&self, _t: f64, _y: &[f64], j: &mut [f64]) {
+                j[0] = 0.0;
+            }
+            fn state_names(&self) -> Vec<String> {
+                vec!["y".into()]
+            }
+        }
+        let mut st = ExpRk4::new(Nan, 0.0, &[1.0], &[], opts(1e-6)).unwrap();
+        assert!(matches!(
+            st.step(1.0),
+            Err(IntegrationError::NonFiniteState { .. })
+        ));
+
+        // y' = y², blow-up at τ = 1 (linear part: the Jacobian at the start, 2).
+        struct Blow;
+        impl System for Blow {
+            fn dim(&self) -> usize {
+                1
+            }
+            fn rhs(&self, _t: f64, y: &[f64], d: &mut [f64]) {
+                d[0] = y[0] * y[0];
+            }
+            fn jacobian(&self, _t: f64, y: &[f64], j: &mut [f64]) {
+                j[0] = 2.0 * y[0];
+            }
+            fn state_names(&self) -> Vec<String> {
+                vec!["y".into()]
+            }
+        }
+        let mut st = ExpRk4::new(Blow, 0.0, &[1.0], &[], opts(1e-8)).unwrap();
+        match integrate_to(&mut st, 2.0) {
+            Err(IntegrationError::StepSizeTooSmall { tau, .. })
+            | Err(IntegrationError::NonFiniteState { tau, .. }) => {
+                assert!((tau - 1.0).abs() < 1e-3, "failed at {tau}")
+            }
+            other => panic!("expected a typed failure near τ = 1, got {other:?}"),
+        }
+        assert!(ExpRk4::new(Blow, 0.0, &[1.0, 2.0], &[], opts(1e-8)).is_err());
+        assert!(ExpRk4::new(Blow, f64::NAN, &[1.0], &[], opts(1e-8)).is_err());
+    }
+}
