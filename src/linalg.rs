@@ -103,11 +103,74 @@ impl Lu {
 }
 
 /// `y = A x` for row-major `A` (`n × n`).
+///
+/// Sizes 2–6 (every model here) go through a copy with the size known at
+/// compile time, which the compiler unrolls; the arithmetic and its order are
+/// the same, so results are bit-identical.
 #[inline]
 pub fn mat_vec(n: usize, a: &[f64], x: &[f64], y: &mut [f64]) {
-    for i in 0..n {
-        let row = &a[i * n..(i + 1) * n];
-        y[i] = row.iter().zip(x).map(|(r, v)| r * v).sum();
+    match n {
+        2 => mat_vec_fixed::<2>(a, x, y),
+        3 => mat_vec_fixed::<3>(a, x, y),
+        4 => mat_vec_fixed::<4>(a, x, y),
+        5 => mat_vec_fixed::<5>(a, x, y),
+        6 => mat_vec_fixed::<6>(a, x, y),
+        _ => {
+            for i in 0..n {
+                let row = &a[i * n..(i + 1) * n];
+                y[i] = row.iter().zip(x).map(|(r, v)| r * v).sum();
+            }
+        }
+    }
+}
+
+#[inline(always)]
+fn mat_vec_fixed<const N: usize>(a: &[f64], x: &[f64], y: &mut [f64]) {
+    let (a, x) = (&a[..N * N], &x[..N]);
+    for (i, yi) in y[..N].iter_mut().enumerate() {
+        let mut acc = 0.0;
+        for l in 0..N {
+            acc += a[i * N + l] * x[l];
+        }
+        *yi = acc;
+    }
+}
+
+/// `C = A B` for row-major `n × n` matrices (sizes 2–6 unrolled, as [`mat_vec`]).
+#[inline]
+pub fn mat_mul(n: usize, a: &[f64], b: &[f64], c: &mut [f64]) {
+    match n {
+        2 => mat_mul_fixed::<2>(a, b, c),
+        3 => mat_mul_fixed::<3>(a, b, c),
+        4 => mat_mul_fixed::<4>(a, b, c),
+        5 => mat_mul_fixed::<5>(a, b, c),
+        6 => mat_mul_fixed::<6>(a, b, c),
+        _ => {
+            c[..n * n].iter_mut().for_each(|x| *x = 0.0);
+            for i in 0..n {
+                for l in 0..n {
+                    let ail = a[i * n + l];
+                    let (row_b, row_c) = (&b[l * n..(l + 1) * n], &mut c[i * n..(i + 1) * n]);
+                    for (cij, blj) in row_c.iter_mut().zip(row_b) {
+                        *cij += ail * blj;
+                    }
+                }
+            }
+        }
+    }
+}
+
+#[inline(always)]
+fn mat_mul_fixed<const N: usize>(a: &[f64], b: &[f64], c: &mut [f64]) {
+    let (a, b, c) = (&a[..N * N], &b[..N * N], &mut c[..N * N]);
+    c.iter_mut().for_each(|x| *x = 0.0);
+    for i in 0..N {
+        for l in 0..N {
+            let ail = a[i * N + l];
+            for j in 0..N {
+                c[i * N + j] += ail * b[l * N + j];
+            }
+        }
     }
 }
 

@@ -54,8 +54,9 @@ const LEVELS_PER_OCTAVE: f64 = 8.0;
 /// Grid step sizes whose coefficients are kept; beyond that the cache restarts.
 const CACHE_LIMIT: usize = 256;
 
-/// One row of the method in the `D` form: the coefficient of `f0` (if any) and
-/// the distinct coefficients with the stages they multiply.
+/// One row of the method in the `D` form: the coefficient of `f0` (if any, as
+/// a slot of [`Plan::f0_coefficients`]) and the distinct coefficients with the
+/// stages they multiply.
 #[derive(Debug, Clone, Default)]
 struct Row {
     f0: Option<usize>,
@@ -66,6 +67,9 @@ struct Row {
 #[derive(Debug, Clone)]
 struct Plan {
     combinations: Vec<Combination>,
+    /// Combinations that multiply `f0` (several rows share them: `c φ1(c hL)`
+    /// for each distinct node), so `C f0` is formed once per step.
+    f0_coefficients: Vec<usize>,
     stages: Vec<Row>,
     output: Row,
     error: Row,
@@ -74,6 +78,7 @@ struct Plan {
 impl Plan {
     fn new(tab: &ExponentialTableau) -> Self {
         let mut combinations: Vec<Combination> = Vec::new();
+        let mut f0_coefficients: Vec<usize> = Vec::new();
         let mut intern = |c: Combination| -> Option<usize> {
             if c.iter().all(|w| *w == 0.0) {
                 return None;
@@ -87,8 +92,15 @@ impl Plan {
             })
         };
         let mut row = |coefficients: &[Combination], f0: Combination| -> Row {
+            let f0 = intern(f0).map(|id| match f0_coefficients.iter().position(|&x| x == id) {
+                Some(slot) => slot,
+                None => {
+                    f0_coefficients.push(id);
+                    f0_coefficients.len() - 1
+                }
+            });
             let mut r = Row {
-                f0: intern(f0),
+                f0,
                 groups: Vec::new(),
             };
             // Stage 1 enters through f0 only (D_1 = 0).
@@ -116,6 +128,7 @@ impl Plan {
         let error = row(&e[..s], sum(&e[..s]));
         Plan {
             combinations,
+            f0_coefficients,
             stages,
             output,
             error,
@@ -127,6 +140,9 @@ impl Plan {
 struct Workspace {
     /// `D_i` of every stage, `stages × n(1+k)`.
     d: Vec<f64>,
+    f0_products: Vec<f64>,
+    /// Non-zero entries `(i, j, value)` of `J − L` at the current stage.
+    sparse: Vec<(usize, usize, f64)>,
     z_stage: Vec<f64>,
     f_stage: Vec<f64>,
     jac: Vec<f64>,
@@ -187,7 +203,8 @@ struct Operands<'a> {
     m: usize,
     coefficients: &'a [f64],
     h: f64,
-    f0: &'a [f64],
+    /// `C f0` for each of [`Plan::f0_coefficients`] (`m` values each).
+    f0_products: &'a [f64],
     d: &'a [f64],
 }
 
@@ -197,8 +214,13 @@ impl Operands<'_> {
         let (n, m, h) = (self.n, self.m, self.h);
         let nn = n * n;
         let matrix = |c: usize| &self.coefficients[c * nn..(c + 1) * nn];
-        if let Some(c) = row.f0 {
-            add_product(n, matrix(c), h, self.f0, out);
+        if let Some(slot) = row.f0 {
+            for (o, p) in out
+                .iter_mut()
+                .zip(&self.f0_products[slot * m..(slot + 1) * m])
+            {
+                *o += h * p;
+            }
         }
         for (c, js) in &row.groups {
             let stage = |j: usize| &self.d[j * m..(j + 1) * m];
@@ -220,11 +242,19 @@ impl Operands<'_> {
 /// `y += h A x` for the `n`-blocks of augmented vectors.
 #[inline]
 fn add_product(n: usize, a: &[f64], h: f64, x: &[f64], y: &mut [f64]) {
+    let mut ax = [0.0; 8];
     for (xb, yb) in x.chunks_exact(n).zip(y.chunks_exact_mut(n)) {
-        for i in 0..n {
-            let row = &a[i * n..(i + 1) * n];
-            let dot: f64 = row.iter().zip(xb).map(|(r, v)| r * v).sum();
-            yb[i] += h * dot;
+        if n <= ax.len() {
+            mat_vec(n, a, xb, &mut ax[..n]);
+            for (o, v) in yb.iter_mut().zip(&ax[..n]) {
+                *o += h * v;
+            }
+        } else {
+            for i in 0..n {
+                let row = &a[i * n..(i + 1) * n];
+                let dot: f64 = row.iter().zip(xb).map(|(r, v)| r * v).sum();
+                yb[i] += h * dot;
+            }
         }
     }
 }
@@ -304,6 +334,8 @@ impl<S: System> ExpRk4<S> {
             phi_work: PhiWorkspace::new(n),
             work: Workspace {
                 d: vec![0.0; tableau.stages * m],
+                f0_products: vec![0.0; plan.f0_coefficients.len() * m],
+                sparse: Vec::with_capacity(n * n),
                 z_stage: vec![0.0; m],
                 f_stage: vec![0.0; n],
                 jac: vec![0.0; n * n],
@@ -344,16 +376,41 @@ impl<S: System> ExpRk4<S> {
     }
 
     /// `N_aug` at `(τ, z)` into `out`, given `f(τ, y)` in `f_y` (and, with
-    /// tangents, `J(τ, y) − L` in `jac_minus_l`).
-    fn nonlinearity(&self, z: &[f64], f_y: &[f64], jac_minus_l: &[f64], out: &mut [f64]) {
+    /// tangents, the non-zeros of `J(τ, y) − L` in `jac_minus_l`: the Jacobian
+    /// of the nonlinearity, sparse for the models here — the hybrid's has 4 entries).
+    fn nonlinearity(
+        &self,
+        z: &[f64],
+        f_y: &[f64],
+        jac_minus_l: &[(usize, usize, f64)],
+        out: &mut [f64],
+    ) {
         let n = self.n;
         mat_vec(n, &self.l, &z[..n], &mut out[..n]);
         for (o, f) in out[..n].iter_mut().zip(f_y) {
             *o = f - *o;
         }
         for c in 0..self.k {
-            let cols = (1 + c) * n..(2 + c) * n;
-            mat_vec(n, jac_minus_l, &z[cols.clone()], &mut out[cols]);
+            let (col, dst) = (
+                &z[(1 + c) * n..(2 + c) * n],
+                &mut out[(1 + c) * n..(2 + c) * n],
+            );
+            dst.iter_mut().for_each(|x| *x = 0.0);
+            for &(i, j, v) in jac_minus_l {
+                dst[i] += v * col[j];
+            }
+        }
+    }
+
+    /// `J − L` (from `jac`, overwritten) as its non-zero entries.
+    fn subtract_linear_part(&self, jac: &mut [f64], sparse: &mut Vec<(usize, usize, f64)>) {
+        let n = self.n;
+        sparse.clear();
+        for (idx, (j, l)) in jac.iter_mut().zip(&self.l).enumerate() {
+            *j -= l;
+            if *j != 0.0 {
+                sparse.push((idx / n, idx % n, *j));
+            }
         }
     }
 
@@ -365,14 +422,13 @@ impl<S: System> ExpRk4<S> {
         let n = self.n;
         let mut f = std::mem::take(&mut self.work.f_stage);
         let mut jac = std::mem::take(&mut self.work.jac);
+        let mut sparse = std::mem::take(&mut self.work.sparse);
         self.system.rhs(self.t, &self.z[..n], &mut f);
         self.stats.rhs_evals += 1;
         if self.k > 0 {
             self.system.jacobian(self.t, &self.z[..n], &mut jac);
             self.stats.jacobian_evals += 1;
-            for (j, l) in jac.iter_mut().zip(&self.l) {
-                *j -= l;
-            }
+            self.subtract_linear_part(&mut jac, &mut sparse);
         }
         // f0 tangent part J Y0 = (J − L) Y0 + L Y0.
         for c in 0..self.k {
@@ -386,8 +442,9 @@ impl<S: System> ExpRk4<S> {
         }
         self.f0[..n].copy_from_slice(&f);
         let mut n0 = std::mem::take(&mut self.n0);
-        self.nonlinearity(&self.z, &f, &jac, &mut n0);
+        self.nonlinearity(&self.z, &f, &sparse, &mut n0);
         self.n0 = n0;
+        self.work.sparse = sparse;
         if self.k > 0 {
             self.jac0_minus_l.copy_from_slice(&jac);
         }
@@ -467,6 +524,8 @@ impl<S: System> ExpRk4<S> {
             &mut self.work,
             Workspace {
                 d: Vec::new(),
+                f0_products: Vec::new(),
+                sparse: Vec::new(),
                 z_stage: Vec::new(),
                 f_stage: Vec::new(),
                 jac: Vec::new(),
@@ -476,6 +535,18 @@ impl<S: System> ExpRk4<S> {
             },
         );
         work.d[..m].iter_mut().for_each(|x| *x = 0.0);
+        let nn = n * n;
+        for (slot, &c) in self.plan.f0_coefficients.iter().enumerate() {
+            let product = &mut work.f0_products[slot * m..(slot + 1) * m];
+            product.iter_mut().for_each(|x| *x = 0.0);
+            add_product(
+                n,
+                &self.current[c * nn..(c + 1) * nn],
+                1.0,
+                &self.f0,
+                product,
+            );
+        }
         for i in 1..tab.stages {
             work.z_stage.copy_from_slice(&self.z);
             let ops = Operands {
@@ -483,7 +554,7 @@ impl<S: System> ExpRk4<S> {
                 m,
                 coefficients: &self.current,
                 h,
-                f0: &self.f0,
+                f0_products: &work.f0_products,
                 d: &work.d,
             };
             ops.apply(&self.plan.stages[i], &mut work.sum, &mut work.z_stage);
@@ -497,12 +568,10 @@ impl<S: System> ExpRk4<S> {
             if k > 0 {
                 self.system.jacobian(ti, &work.z_stage[..n], &mut work.jac);
                 self.stats.jacobian_evals += 1;
-                for (j, l) in work.jac.iter_mut().zip(&self.l) {
-                    *j -= l;
-                }
+                self.subtract_linear_part(&mut work.jac, &mut work.sparse);
             }
             let di = &mut work.d[i * m..(i + 1) * m];
-            self.nonlinearity(&work.z_stage, &work.f_stage, &work.jac, di);
+            self.nonlinearity(&work.z_stage, &work.f_stage, &work.sparse, di);
             for (x, n0) in di.iter_mut().zip(&self.n0) {
                 *x -= n0;
             }
@@ -514,7 +583,7 @@ impl<S: System> ExpRk4<S> {
             m,
             coefficients: &self.current,
             h,
-            f0: &self.f0,
+            f0_products: &work.f0_products,
             d: &work.d,
         };
         ops.apply(&self.plan.output, &mut work.sum, &mut work.z_new);

@@ -24,6 +24,8 @@
 //! For a stiff `A` with eigenvalues far in the left half plane the doublings are
 //! benign: `φ_k` of the fast modes shrinks like `1/|z|`, with no cancellation.
 
+use crate::linalg::mat_mul;
+
 /// Number of φ-functions computed: `φ_0 … φ_3`.
 pub const PHI_COUNT: usize = 4;
 
@@ -71,23 +73,6 @@ impl PhiWorkspace {
             t2: vec![0.0; n * n],
             current: PhiSet::zeros(n),
             next: PhiSet::zeros(n),
-        }
-    }
-}
-
-/// `c = a b` for row-major `n × n` matrices.
-#[inline]
-fn mat_mul(n: usize, a: &[f64], b: &[f64], c: &mut [f64]) {
-    c[..n * n].iter_mut().for_each(|x| *x = 0.0);
-    for i in 0..n {
-        for l in 0..n {
-            let ail = a[i * n + l];
-            if ail != 0.0 {
-                let (row_b, row_c) = (&b[l * n..(l + 1) * n], &mut c[i * n..(i + 1) * n]);
-                for (cij, blj) in row_c.iter_mut().zip(row_b) {
-                    *cij += ail * blj;
-                }
-            }
         }
     }
 }
