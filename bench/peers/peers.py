@@ -8,7 +8,8 @@ mu_bar = 0.7 (periodic), from rest. State (thc, thc', thp, thp', thp'').
 2. reference: hybridsim Rodas5P at 1e-12, cross-checked with scipy ode('dop853') at 1e-12;
 3. work-precision on tau in [0, T]: error = max over integer tau of the largest
    |delta| in (thc, thc', thp, thp'); wall time (best of REPS) of each peer;
-4. Lyapunov spectrum: jitcode_lyap vs hybridsim lyapunov_spectrum, transient 500, horizon 1e4.
+4. Lyapunov spectrum: jitcode_lyap vs hybridsim lyapunov_spectrum (exp and stiff solvers),
+   transient 500, horizon 1e4.
 """
 import argparse, json, math, os, platform, subprocess, sys, time
 import numpy as np
@@ -138,7 +139,8 @@ def main():
     ap_.add_argument("--tols", default="1e-5,1e-6,1e-7,1e-8,1e-9")
     ap_.add_argument("--reps", type=int, default=2)
     ap_.add_argument("--lsoda-extra-tols", default="1e-10,1e-11,1e-12",
-                     help="extra tolerances for the LSODA peers (their error lags tol by ~100x)")
+                     help="extra tolerances for the LSODA peers and hybridsim exp "
+                          "(their error lags tol by ~100x)")
     ap_.add_argument("--lyap-horizon", type=float, default=1e4)
     ap_.add_argument("--skip-lyap", action="store_true")
     ap_.add_argument("--skip-wp", action="store_true", help="skip the work-precision part")
@@ -177,6 +179,7 @@ def main():
     # 3. work-precision.
     peers = {
         "hybridsim stiff (Rodas5P)": lambda tol: hs_traj(root, "stiff", tol, a.T, a.reps)[:2],
+        "hybridsim exp (exponential RK4)": lambda tol: hs_traj(root, "exp", tol, a.T, a.reps)[:2],
         "hybridsim dp5": lambda tol: hs_traj(root, "dp5", tol, a.T, a.reps)[:2],
         "scipy solve_ivp RK45": lambda tol: best_of(a.reps, lambda: scipy_solve_ivp("RK45", tol, times, False)[0]),
         "scipy solve_ivp Radau (jac)": lambda tol: best_of(a.reps, lambda: scipy_solve_ivp("Radau", tol, times, True)[0]),
@@ -209,7 +212,8 @@ def main():
         if name in skip or a.skip_wp:
             continue
         wp[name] = []
-        extra = [float(x) for x in a.lsoda_extra_tols.split(",") if x] if "lsoda" in name.lower() else []
+        lagging = "lsoda" in name.lower() or name.startswith("hybridsim exp")
+        extra = [float(x) for x in a.lsoda_extra_tols.split(",") if x] if lagging else []
         for tol in tols + extra:
             try:
                 samples, secs = fn(tol)
@@ -225,10 +229,11 @@ def main():
     if not a.skip_lyap:
         ly = {}
         exe = os.path.join(root, "target/release/examples/peer_timing")
-        out = subprocess.run([exe, "lyap", "stiff", "1e-7", "500", repr(a.lyap_horizon)],
-                             check=True, capture_output=True, text=True).stdout
-        ly["hybridsim"] = json.loads(out)
-        print("hybridsim lyapunov:", ly["hybridsim"], flush=True)
+        for solver, label in [("exp", "hybridsim exp"), ("stiff", "hybridsim stiff")]:
+            out = subprocess.run([exe, "lyap", solver, "1e-7", "500", repr(a.lyap_horizon)],
+                                 check=True, capture_output=True, text=True).stdout
+            ly[label] = json.loads(out)
+            print(label, "lyapunov:", ly[label], flush=True)
         try:
             from jitcode import jitcode_lyap
             s = time.perf_counter()

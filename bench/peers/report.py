@@ -97,8 +97,9 @@ if os.path.exists(a.lyap_json):
     L.append("## Lyapunov spectrum\n")
     L.append("Hybrid at μ̄ = 0.7 from rest, tol 1e-7 (state and tangent in the error control in both codes), "
              "transient 500, then τ = 10⁴ accumulated with re-orthonormalisation every Δτ = 1; "
-             "± is the standard error of 20 block means. hybridsim: `lyapunov_spectrum` (Rodas5P, discrete QR) "
-             "via `peer_timing lyap stiff 1e-7 500 10000`; JiTCODE: `jitcode_lyap(n_lyap=5)` with its default "
+             "± is the standard error of 20 block means. hybridsim: `lyapunov_spectrum` (discrete QR) "
+             "via `peer_timing lyap SOLVER 1e-7 500 10000` with SOLVER = exp (exponential RK4) and stiff "
+             "(Rodas5P); JiTCODE: `jitcode_lyap(n_lyap=5)` with its default "
              "`dopri5`, C-compiled RHS and tangent.\n")
     L.append("| code | λ1 | λ2 | λ3 | λ4 | λ5 | wall s |")
     L.append("|---|---|---|---|---|---|---|")
@@ -106,11 +107,37 @@ if os.path.exists(a.lyap_json):
         ex = " | ".join(f"{x:.5f} ± {s:.1e}" for x, s in zip(d["exponents"], d["stderr"]))
         extra = f" (+ {d['compile_seconds']:.1f} s C compile)" if "compile_seconds" in d else ""
         L.append(f"| {name} | {ex} | {d['seconds']:.2f}{extra} |")
-    if "hybridsim" in ly:
+    for hs in [h for h in ly if h.startswith("hybridsim")]:
         for name, d in ly.items():
-            if name != "hybridsim":
-                L.append(f"\nTime ratio {name} ÷ hybridsim: **{d['seconds'] / ly['hybridsim']['seconds']:.1f}**.")
+            if not name.startswith("hybridsim"):
+                L.append(f"\nTime ratio {name} ÷ {hs}: **{d['seconds'] / ly[hs]['seconds']:.1f}**"
+                         f" (with its C compile: {(d['seconds'] + d.get('compile_seconds', 0)) / ly[hs]['seconds']:.1f}).")
     L.append("")
+    L.append("Equal accuracy: the table's λ1…λ4 of every code agree within their standard errors "
+             "(check the rows); λ5 of an explicit code is the roundoff floor, not the exponent.\n")
+
+# Issue 5's trajectory goals, measured against the error hybridsim's DP5 reaches at tol 1e-7.
+r = json.load(open(a.json[0]))
+wp, floor = r["work_precision"], 3 * r["reference"]["disagreement"]
+dp5 = {p["tol"]: p for p in wp.get("hybridsim dp5", [])}.get(1e-7)
+if dp5:
+    target = dp5["err"]
+    L.append(f"## Goals at the accuracy of DP5 with tol 1e-7 (τ ≤ {r['T']:g})\n")
+    L.append(f"DP5 at tol 1e-7 reaches {target:.1e} in {dp5['seconds']*1e3:.1f} ms. Time of each code at that "
+             "error (interpolated log-log on its own curve; — if its curve does not reach it):\n")
+    L.append("| code | ms at that error | DP5 ÷ code | code ÷ fastest peer |")
+    L.append("|---|---|---|---|")
+    times = {name: interp(pts, target, floor) for name, pts in wp.items()}
+    peer_times = [(t, n) for n, t in times.items() if t is not None and not n.startswith("hybridsim")]
+    fastest = min(peer_times) if peer_times else None
+    for name, t in times.items():
+        if t is None:
+            L.append(f"| {name} | — | — | — |")
+            continue
+        vs_peer = "—" if fastest is None else f"{t / fastest[0]:.2f}"
+        L.append(f"| {name} | {t*1e3:.1f} | {dp5['seconds'] / t:.2f} | {vs_peer} |")
+    if fastest:
+        L.append(f"\nFastest peer at that error: {fastest[1]} ({fastest[0]*1e3:.1f} ms).\n")
 
 L.append("## Versions\n")
 L.append("```")
