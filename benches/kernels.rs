@@ -18,6 +18,7 @@ use criterion::{black_box, criterion_group, criterion_main, Criterion};
 use hybridsim::analysis::{
     correlation_exponent, lyapunov_spectrum, CorrelationSettings, LyapunovSettings,
 };
+use hybridsim::integrate::Solver;
 use hybridsim::models::Parameters;
 use hybridsim::study::sweep::{analyse_point, par_map, PointSettings};
 use std::time::Duration;
@@ -59,14 +60,19 @@ fn lyapunov(c: &mut Criterion) {
     };
     let sys = p.hybrid().unwrap();
     let y0 = sys.initial_state(0.0, 0.0);
-    let settings = LyapunovSettings::default();
     let mut g = c.benchmark_group("hybrid Lyapunov spectrum");
     g.sample_size(10)
         .warm_up_time(Duration::from_secs(1))
         .measurement_time(Duration::from_secs(30));
-    g.bench_function("mu_bar 1.2, 5 exponents, tau 1e4", |b| {
-        b.iter(|| lyapunov_spectrum(&sys, 0.0, &y0, &settings).unwrap())
-    });
+    for solver in [Solver::Exp, Solver::Stiff] {
+        let settings = LyapunovSettings {
+            solver,
+            ..LyapunovSettings::default()
+        };
+        g.bench_function(format!("mu_bar 1.2, 5 exponents, tau 1e4, {solver}"), |b| {
+            b.iter(|| lyapunov_spectrum(&sys, 0.0, &y0, &settings).unwrap())
+        });
+    }
     g.finish();
 }
 

@@ -7,7 +7,9 @@
 //! - one right-hand side + Jacobian evaluation of the hybrid (the unit of work
 //!   of a Rosenbrock step);
 //! - the hybrid trajectory τ ∈ [0, 1000] at rtol = atol = 1e-7 (the paper's
-//!   setting) with DP5 and with Rodas5P, from the rest state, μ̄ = 1.2.
+//!   setting) with DP5, Rodas5P and the exponential Runge–Kutta method, from
+//!   the rest state, μ̄ = 1.2 (equal tolerance, not equal accuracy: at this
+//!   tolerance the exponential method's global error is the largest).
 //!
 //! Sample sizes are kept small (DP5 takes ≈ 0.9 M steps per run) so that the
 //! whole bench finishes in a few minutes. For accuracy at equal work see
@@ -47,7 +49,7 @@ fn trajectories(c: &mut Criterion) {
         .sample_size(10)
         .warm_up_time(Duration::from_secs(1))
         .measurement_time(Duration::from_secs(10));
-    for solver in [Solver::Stiff, Solver::Dp5] {
+    for solver in [Solver::Exp, Solver::Stiff, Solver::Dp5] {
         group.bench_function(solver.to_string(), |b| {
             b.iter(|| {
                 let mut st = make_stepper(solver, &sys, 0.0, &y0, &[], options).unwrap();

@@ -810,7 +810,7 @@ mod tests {
     fn diagonal_linear_system_gives_its_entries_exactly() {
         let sys = Diagonal(vec![-0.5, 0.3, -2.0]);
         for method in [QrMethod::Discrete, QrMethod::Continuous] {
-            for solver in [Solver::Stiff, Solver::Dp5] {
+            for solver in [Solver::Stiff, Solver::Dp5, Solver::Exp] {
                 let s = LyapunovSettings {
                     last_exponent: LastExponent::Tangent,
                     ..short(method, solver)
@@ -882,6 +882,55 @@ mod tests {
             );
         }
         assert_eq!(l.extended_exponents[0], 0.0);
+    }
+
+    #[test]
+    fn exponential_and_rosenbrock_solvers_give_the_same_hybrid_spectrum() {
+        // Periodic hybrid orbit (μ̄ = 0.7): the finite-time exponents converge
+        // fast, so two solvers' spectra can be compared closely on a short run.
+        let sys = Parameters {
+            mu_bar: 0.7,
+            ..Parameters::default()
+        }
+        .hybrid()
+        .unwrap();
+        let y0 = sys.initial_state(0.0, 0.0);
+        let base = LyapunovSettings {
+            transient: 200.0,
+            horizon: 400.0,
+            blocks: 5,
+            ..LyapunovSettings::default()
+        };
+        let rodas = lyapunov_spectrum(&sys, 0.0, &y0, &base).unwrap();
+        let exp = lyapunov_spectrum(
+            &sys,
+            0.0,
+            &y0,
+            &LyapunovSettings {
+                solver: Solver::Exp,
+                ..base
+            },
+        )
+        .unwrap();
+        assert!(exp.liouville_closure);
+        for (a, b) in exp.exponents.iter().zip(&rodas.exponents) {
+            assert!(
+                (a - b).abs() < 1e-3 * (1.0 + b.abs()),
+                "exp {:?} vs Rodas5P {:?}",
+                exp.exponents,
+                rodas.exponents
+            );
+        }
+        // Same sum rule, and far fewer steps (no stability or order-reduction limit
+        // on the tangent flow).
+        let trace = sys.jacobian_trace();
+        assert!((exp.exponents.iter().sum::<f64>() - trace).abs() < 1e-6 * trace.abs());
+        assert!(
+            3 * exp.stats.accepted < rodas.stats.accepted,
+            "{:?} vs {:?}",
+            exp.stats,
+            rodas.stats
+        );
     }
 
     #[test]
