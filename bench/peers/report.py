@@ -125,7 +125,7 @@ if dp5:
     L.append(f"## Goals at the accuracy of DP5 with tol 1e-7 (τ ≤ {r['T']:g})\n")
     L.append(f"DP5 at tol 1e-7 reaches {target:.1e} in {dp5['seconds']*1e3:.1f} ms. Time of each code at that "
              "error (interpolated log-log on its own curve; — if its curve does not reach it):\n")
-    L.append("| code | ms at that error | DP5 ÷ code | code ÷ fastest peer |")
+    L.append("| code | ms at that error | DP5 ÷ code | fastest peer ÷ code |")
     L.append("|---|---|---|---|")
     times = {name: interp(pts, target, floor) for name, pts in wp.items()}
     peer_times = [(t, n) for n, t in times.items() if t is not None and not n.startswith("hybridsim")]
@@ -134,7 +134,7 @@ if dp5:
         if t is None:
             L.append(f"| {name} | — | — | — |")
             continue
-        vs_peer = "—" if fastest is None else f"{t / fastest[0]:.2f}"
+        vs_peer = "—" if fastest is None else f"{fastest[0] / t:.2f}"
         L.append(f"| {name} | {t*1e3:.1f} | {dp5['seconds'] / t:.2f} | {vs_peer} |")
     if fastest:
         L.append(f"\nFastest peer at that error: {fastest[1]} ({fastest[0]*1e3:.1f} ms).\n")

@@ -1,12 +1,16 @@
 //! Time integrators.
 //!
-//! Two steppers share one interface, [`Stepper`]:
+//! Three steppers share one interface, [`Stepper`]:
 //! - [`Dopri5`](explicit_rk::Dopri5): Dormand–Prince 5(4), the paper's method
 //!   (explicit; its step on the hybrid system is limited by stability, not accuracy);
 //! - [`Rodas5P`](rosenbrock::Rodas5P): a linearly implicit, L-stable Rosenbrock
-//!   method of order 5 whose step is set by accuracy (the default for stiff models).
+//!   method of order 5 whose step is set by accuracy (the default for stiff models);
+//! - [`ExpRk4`](exponential::ExpRk4): an explicit exponential Runge–Kutta method
+//!   of stiff order 4 that integrates a constant linear part `L` exactly
+//!   ([`System::linear_part`]); no linear solves, and the fastest for Lyapunov
+//!   spectra of the hybrid, whose stiffness is all in `L`.
 //!
-//! Both optionally carry `k` tangent columns `Y' = J(τ, y) Y` (variational
+//! All optionally carry `k` tangent columns `Y' = J(τ, y) Y` (variational
 //! equations) alongside the state, which the Lyapunov analyses re-orthonormalise
 //! between steps through [`Stepper::set_tangent`]. The driver functions in
 //! [`driver`] sample a stepper at given times (dense output) and locate events.
