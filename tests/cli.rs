@@ -139,7 +139,7 @@ fn simulate_json_has_columns_per_state_variable() {
 }
 
 #[test]
-fn dp5_and_stiff_agree_through_the_cli() {
+fn the_three_solvers_agree_through_the_cli() {
     let run = |solver: &str| {
         let o = hybridsim(&[
             "simulate", "--system", "hybrid", "--mu-bar", "0.7", "--t-end", "30", "--dt-out", "10",
@@ -148,10 +148,17 @@ fn dp5_and_stiff_agree_through_the_cli() {
         assert!(o.status.success(), "{}", stderr(&o));
         parse_csv(&String::from_utf8(o.stdout).unwrap()).1
     };
-    let (a, b) = (run("dp5"), run("stiff"));
-    for (ra, rb) in a.iter().zip(&b) {
-        for (x, y) in ra.iter().zip(rb) {
-            assert!((x - y).abs() < 1e-6 * (1.0 + y.abs()), "{ra:?} vs {rb:?}");
+    let stiff = run("stiff");
+    for other in ["dp5", "exp", "exprk4"] {
+        let a = run(other);
+        assert_eq!(a.len(), stiff.len());
+        for (ra, rb) in a.iter().zip(&stiff) {
+            for (x, y) in ra.iter().zip(rb) {
+                assert!(
+                    (x - y).abs() < 1e-6 * (1.0 + y.abs()),
+                    "{other}: {ra:?} vs {rb:?}"
+                );
+            }
         }
     }
 }
@@ -183,6 +190,33 @@ fn closed_pipe_is_not_an_error() {
         .read_to_string(&mut err)
         .unwrap();
     assert!(status.success(), "{err}");
+}
+
+#[test]
+fn compare_with_the_exponential_solver_matches_rosenbrock() {
+    // The μ̄ = 1.2 chaotic case on a short run: same classification, λ1 within
+    // 3σ of each other, the hybrid's fast exponent from the Liouville closure.
+    let stiff = compare_json("3000", &["--mu-bar", "1.2"]);
+    let exp = compare_json("3000", &["--mu-bar", "1.2", "--solver", "exp"]);
+    assert_eq!(exp["case"], stiff["case"]);
+    for sys in ["reference", "hybrid"] {
+        let (a, b) = (&exp[sys], &stiff[sys]);
+        assert_eq!(a["classification"], b["classification"], "{sys}");
+        let (la, lb) = (
+            a["exponents"][0].as_f64().unwrap(),
+            b["exponents"][0].as_f64().unwrap(),
+        );
+        let (sa, sb) = (
+            a["exponents_stderr"][0].as_f64().unwrap(),
+            b["exponents_stderr"][0].as_f64().unwrap(),
+        );
+        assert!(
+            (la - lb).abs() < 3.0 * (sa * sa + sb * sb).sqrt(),
+            "{sys}: {la} ± {sa} vs {lb} ± {sb}"
+        );
+    }
+    let fast = exp["hybrid"]["exponents"][4].as_f64().unwrap();
+    assert!((fast + 2365.09).abs() < 0.05, "{fast}");
 }
 
 /// `compare --json` at a shortened horizon (τ to `t_end`, transient 400).
