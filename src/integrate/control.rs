@@ -3,7 +3,8 @@
 //! Hairer, Nørsett & Wanner, *Solving ODEs I*, §II.4 (error norm, initial
 //! step) and Hairer & Wanner, *Solving ODEs II*, §IV.8 / Gustafsson (PI control).
 
-use super::Tolerances;
+use super::{StepperOptions, Tolerances};
+use crate::error::IntegrationError;
 
 /// Safety factor on the optimal step-size ratio.
 pub const SAFETY: f64 = 0.9;
@@ -123,6 +124,141 @@ impl PiController {
                 accept: false,
                 h_next: h * factor,
             }
+        }
+    }
+}
+
+/// Smallest step allowed, relative to `|τ|` (a few ulps of the time variable:
+/// below that `τ + h == τ` and the integration cannot progress).
+pub const H_MIN_RELATIVE: f64 = 16.0 * f64::EPSILON;
+
+/// A one-step method with an embedded error estimate, as [`adaptive_step`] drives it.
+pub(crate) trait Adaptive {
+    /// Current time.
+    fn time(&self) -> f64;
+    /// Prepare the step start (`f`, Jacobian, …), once per accepted step.
+    fn prepare_step_start(&mut self) -> Result<(), IntegrationError>;
+    /// Hairer's starting step for `direction`, with the right-hand side at the start
+    /// (one extra evaluation, counted by the implementor).
+    fn starting_step(&mut self, direction: f64, h_max: f64) -> f64;
+    /// The step size to try for a proposed `h_abs`, at most `h_abs` (a method may
+    /// restrict steps to a grid), and the grid level, if any.
+    fn admissible_step(&self, h_abs: f64) -> (f64, Option<i64>) {
+        (h_abs, None)
+    }
+    /// Attempt a step of signed size `h` (`level`: from [`Adaptive::admissible_step`], `None`
+    /// for a step cut to land on the limit); the scaled error norm, non-finite if the
+    /// attempt is.
+    fn try_step(&mut self, h: f64, level: Option<i64>) -> Result<f64, IntegrationError>;
+    /// Make the attempt the current step, ending exactly at `t_new`.
+    fn accept_step(&mut self, t_new: f64, h: f64);
+    /// Count a rejected attempt.
+    fn count_rejection(&mut self);
+    /// `NonFiniteState` at the current state.
+    fn non_finite_error(&self) -> IntegrationError;
+    /// `StepSizeTooSmall` at the current state.
+    fn step_too_small_error(&self, h: f64, h_min: f64) -> IntegrationError;
+}
+
+/// Step-size state kept between the steps of an [`Adaptive`] method.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct StepSizes {
+    /// Magnitude of the next step to try (0 until chosen).
+    pub h_abs: f64,
+    /// Direction `h_abs` was chosen for (+1 or −1).
+    pub direction: f64,
+    controller: PiController,
+    error_order: u32,
+}
+
+impl StepSizes {
+    /// Fresh state for an error estimate of order `error_order`.
+    pub fn new(error_order: u32) -> Self {
+        StepSizes {
+            h_abs: 0.0,
+            direction: 1.0,
+            controller: PiController::new(error_order, PI_BETA),
+            error_order,
+        }
+    }
+}
+
+/// One accepted step of `method` towards `t_limit` (a no-op if `t_limit` is the
+/// current time): PI control, rejected attempts retried smaller, the last step
+/// stretched by up to 1 % to land on `t_limit` rather than leave a sliver.
+///
+/// # Errors
+/// - [`IntegrationError::InvalidSetting`]: `t_limit` is NaN;
+/// - what [`Adaptive::prepare_step_start`] and [`Adaptive::try_step`] return;
+/// - [`IntegrationError::NonFiniteState`]: attempts stay non-finite down to the step floor;
+/// - [`IntegrationError::StepSizeTooSmall`]: `|h| < 16 ε |τ|`.
+pub(crate) fn adaptive_step<A: Adaptive>(
+    method: &mut A,
+    sizes: &mut StepSizes,
+    options: &StepperOptions,
+    t_limit: f64,
+) -> Result<(), IntegrationError> {
+    if t_limit.is_nan() {
+        return Err(IntegrationError::InvalidSetting {
+            name: "t_limit",
+            value: t_limit.to_string(),
+            expected: "a number",
+        });
+    }
+    let t = method.time();
+    if t_limit == t {
+        return Ok(());
+    }
+    let direction = (t_limit - t).signum();
+    method.prepare_step_start()?;
+    if sizes.h_abs == 0.0 || direction != sizes.direction {
+        sizes.h_abs = match options.h_init {
+            Some(h) => h.min(options.h_max),
+            None => method.starting_step(direction, options.h_max),
+        };
+        sizes.direction = direction;
+        sizes.controller = PiController::new(sizes.error_order, PI_BETA);
+    }
+    let h_min = H_MIN_RELATIVE * t.abs() + f64::MIN_POSITIVE;
+    let mut non_finite = false;
+    loop {
+        let remaining = (t_limit - t).abs();
+        let proposed = sizes.h_abs.min(options.h_max);
+        let last = 1.01 * proposed >= remaining;
+        let (h_abs, level) = if last {
+            (remaining, None)
+        } else {
+            method.admissible_step(proposed)
+        };
+        if !last && h_abs < h_min {
+            return Err(if non_finite {
+                method.non_finite_error()
+            } else {
+                method.step_too_small_error(direction * h_abs, h_min)
+            });
+        }
+        let h = direction * h_abs;
+        let err = method.try_step(h, level)?;
+        let decision = sizes.controller.decide(h_abs, err);
+        if decision.accept {
+            method.accept_step(if last { t_limit } else { t + h }, h);
+            sizes.h_abs = decision.h_next;
+            return Ok(());
+        }
+        method.count_rejection();
+        if err.is_finite() {
+            sizes.h_abs = decision.h_next;
+        } else {
+            non_finite = true;
+            sizes.h_abs = h_abs * MIN_FACTOR;
+        }
+        if last && sizes.h_abs < h_min {
+            // Even the remaining sliver failed and cannot be split further.
+            return Err(if non_finite {
+                method.non_finite_error()
+            } else {
+                method.step_too_small_error(direction * sizes.h_abs, h_min)
+            });
         }
     }
 }

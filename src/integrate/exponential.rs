@@ -35,7 +35,7 @@
 use std::cell::RefCell;
 use std::collections::HashMap;
 
-use super::control::{self, PiController, MIN_FACTOR, PI_BETA};
+use super::control::{self, StepSizes};
 use super::exponential_tableau::{
     node_phi1, sum, Combination, ExponentialTableau, BASIS, HOCHBRUCK_OSTERMANN_4,
 };
@@ -44,9 +44,6 @@ use super::{StepStats, Stepper, StepperOptions};
 use crate::error::IntegrationError;
 use crate::linalg::mat_vec;
 use crate::system::System;
-
-/// Smallest step allowed, relative to `|τ|` (as for the other steppers).
-const H_MIN_RELATIVE: f64 = 16.0 * f64::EPSILON;
 
 /// Step sizes per octave of the step-size grid.
 const LEVELS_PER_OCTAVE: f64 = 8.0;
@@ -191,9 +188,7 @@ pub struct ExpRk4<S: System> {
     dense_d: Vec<f64>,
     /// Scratch for [`Stepper::interpolate`], which takes `&self`.
     dense_scratch: RefCell<(PhiSet, PhiSet, PhiWorkspace, Vec<f64>)>,
-    h_abs: f64,
-    direction: f64,
-    controller: PiController,
+    sizes: StepSizes,
     stats: StepStats,
 }
 
@@ -353,9 +348,7 @@ impl<S: System> ExpRk4<S> {
                 vec![0.0; 4 * n],
             )),
             plan,
-            h_abs: 0.0,
-            direction: 1.0,
-            controller: PiController::new(tableau.embedded_order, PI_BETA),
+            sizes: StepSizes::new(tableau.embedded_order),
             stats: StepStats::default(),
         })
     }
@@ -653,6 +646,60 @@ impl<S: System> ExpRk4<S> {
     }
 }
 
+impl<S: System> control::Adaptive for ExpRk4<S> {
+    fn time(&self) -> f64 {
+        self.t
+    }
+
+    fn prepare_step_start(&mut self) -> Result<(), IntegrationError> {
+        self.ensure_start()
+    }
+
+    fn starting_step(&mut self, direction: f64, h_max: f64) -> f64 {
+        let sys = &self.system;
+        self.stats.rhs_evals += 1;
+        control::initial_step(
+            self.t,
+            &self.z[..self.n],
+            &self.f0[..self.n],
+            direction,
+            self.tableau.embedded_order,
+            self.options.tolerances,
+            h_max,
+            |t, y, out| sys.rhs(t, y, out),
+        )
+    }
+
+    /// The grid step `2^{j/8}` at or below `h_abs`, and its level `j`.
+    fn admissible_step(&self, h_abs: f64) -> (f64, Option<i64>) {
+        let (level, h) = Self::grid(h_abs);
+        (h, Some(level))
+    }
+
+    fn try_step(&mut self, h: f64, level: Option<i64>) -> Result<f64, IntegrationError> {
+        // Coefficients of hL and −hL are cached apart.
+        let key = level.map(|j| 2 * j + i64::from(h < 0.0));
+        self.prepare(h, key)?;
+        Ok(self.attempt(h))
+    }
+
+    fn accept_step(&mut self, t_new: f64, h: f64) {
+        self.accept(t_new, h);
+    }
+
+    fn count_rejection(&mut self) {
+        self.stats.rejected += 1;
+    }
+
+    fn non_finite_error(&self) -> IntegrationError {
+        self.non_finite()
+    }
+
+    fn step_too_small_error(&self, h: f64, h_min: f64) -> IntegrationError {
+        self.step_too_small(h, h_min)
+    }
+}
+
 impl<S: System> Stepper for ExpRk4<S> {
     fn dim(&self) -> usize {
         self.n
@@ -714,85 +761,10 @@ impl<S: System> Stepper for ExpRk4<S> {
     ///   start, non-finite coefficients, or attempts non-finite down to the step floor;
     /// - [`IntegrationError::StepSizeTooSmall`]: `|h| < 16 ε |τ|`.
     fn step(&mut self, t_limit: f64) -> Result<(), IntegrationError> {
-        if t_limit.is_nan() {
-            return Err(IntegrationError::InvalidSetting {
-                name: "t_limit",
-                value: t_limit.to_string(),
-                expected: "a number",
-            });
-        }
-        if t_limit == self.t {
-            return Ok(());
-        }
-        let direction = (t_limit - self.t).signum();
-        self.ensure_start()?;
-        if self.h_abs == 0.0 || direction != self.direction {
-            let h_max = self.options.h_max;
-            self.h_abs = match self.options.h_init {
-                Some(h) => h.min(h_max),
-                None => {
-                    let n = self.n;
-                    let sys = &self.system;
-                    self.stats.rhs_evals += 1;
-                    control::initial_step(
-                        self.t,
-                        &self.z[..n],
-                        &self.f0[..n],
-                        direction,
-                        self.tableau.embedded_order,
-                        self.options.tolerances,
-                        h_max,
-                        |t, y, out| sys.rhs(t, y, out),
-                    )
-                }
-            };
-            self.direction = direction;
-            self.controller = PiController::new(self.tableau.embedded_order, PI_BETA);
-        }
-
-        let h_min = H_MIN_RELATIVE * self.t.abs() + f64::MIN_POSITIVE;
-        let mut non_finite = false;
-        loop {
-            let remaining = (t_limit - self.t).abs();
-            let proposed = self.h_abs.min(self.options.h_max);
-            let last = 1.01 * proposed >= remaining;
-            let (h_abs, key) = if last {
-                (remaining, None)
-            } else {
-                let (level, h) = Self::grid(proposed);
-                (h, Some(2 * level + i64::from(direction < 0.0)))
-            };
-            if !last && h_abs < h_min {
-                return Err(if non_finite {
-                    self.non_finite()
-                } else {
-                    self.step_too_small(direction * h_abs, h_min)
-                });
-            }
-            let h = direction * h_abs;
-            self.prepare(h, key)?;
-            let err = self.attempt(h);
-            let decision = self.controller.decide(h_abs, err);
-            if decision.accept {
-                self.accept(if last { t_limit } else { self.t + h }, h);
-                self.h_abs = decision.h_next;
-                return Ok(());
-            }
-            self.stats.rejected += 1;
-            if err.is_finite() {
-                self.h_abs = decision.h_next;
-            } else {
-                non_finite = true;
-                self.h_abs = h_abs * MIN_FACTOR;
-            }
-            if last && self.h_abs < h_min {
-                return Err(if non_finite {
-                    self.non_finite()
-                } else {
-                    self.step_too_small(direction * self.h_abs, h_min)
-                });
-            }
-        }
+        let (mut sizes, options) = (self.sizes, self.options);
+        let result = control::adaptive_step(self, &mut sizes, &options, t_limit);
+        self.sizes = sizes;
+        result
     }
 
     /// Continuous extension of stiff order 3 (see the tableau):
@@ -1169,6 +1141,27 @@ mod tests {
                 matrix_functions: 24,
             }
         );
+    }
+
+    #[test]
+    fn backward_integration_retraces_the_forward_run() {
+        // Forward then backward over the same span: grid coefficients of ±h must
+        // not mix. (The reference pendulum: backwards, the hybrid's −2365 mode
+        // grows like e^{2365 τ}, and no integrator can retrace it.)
+        let sys = Parameters {
+            mu_bar: 1.2,
+            ..Parameters::default()
+        }
+        .reference()
+        .unwrap();
+        let y0 = [0.4, -0.3];
+        let mut st = ExpRk4::new(sys, 0.0, &y0, &[], opts(1e-10)).unwrap();
+        integrate_to(&mut st, 5.0).unwrap();
+        integrate_to(&mut st, 0.0).unwrap();
+        let err = (st.state()[0] - y0[0])
+            .abs()
+            .max((st.state()[1] - y0[1]).abs());
+        assert!(err < 1e-6, "error {err}");
     }
 
     #[test]

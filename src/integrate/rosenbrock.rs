@@ -29,16 +29,12 @@
 //! (the Rosenbrock step is differentiated exactly, not approximated), at the
 //! cost per step of one LU of size `n` and `s (1 + k)` triangular solves.
 
-use super::control::{self, PiController, MIN_FACTOR, PI_BETA};
+use super::control::{self, StepSizes};
 use super::rosenbrock_tableau::{RosenbrockTableau, RODAS5P};
 use super::{StepStats, Stepper, StepperOptions};
 use crate::error::IntegrationError;
 use crate::linalg::{mat_vec, Lu};
 use crate::system::System;
-
-/// Smallest step allowed, relative to `|τ|` (a few ulps of the time variable:
-/// below that `τ + h == τ` and the integration cannot progress).
-const H_MIN_RELATIVE: f64 = 16.0 * f64::EPSILON;
 
 /// Rodas5P: L-stable, stiffly accurate Rosenbrock method of order 5(4) with
 /// order-4 dense output, optionally carrying `k` tangent columns.
@@ -80,11 +76,7 @@ pub struct Rodas5P<S: System> {
     dfdt0: Vec<f64>,
     djdt0: Vec<f64>,
     work: Workspace,
-    /// Magnitude of the next step to try (0 until chosen).
-    h_abs: f64,
-    /// Direction the current `h_abs` was chosen for (+1 or −1).
-    direction: f64,
-    controller: PiController,
+    sizes: StepSizes,
     stats: StepStats,
 }
 
@@ -166,9 +158,7 @@ impl<S: System> Rodas5P<S> {
                 z_new: vec![0.0; m],
                 err: vec![0.0; m],
             },
-            h_abs: 0.0,
-            direction: 1.0,
-            controller: PiController::new(tableau.error_order, PI_BETA),
+            sizes: StepSizes::new(tableau.error_order),
             stats: StepStats::default(),
         })
     }
@@ -412,6 +402,51 @@ impl<S: System> Rodas5P<S> {
     }
 }
 
+impl<S: System> control::Adaptive for Rodas5P<S> {
+    fn time(&self) -> f64 {
+        self.t
+    }
+
+    fn prepare_step_start(&mut self) -> Result<(), IntegrationError> {
+        self.ensure_start()
+    }
+
+    fn starting_step(&mut self, direction: f64, h_max: f64) -> f64 {
+        let sys = &self.system;
+        self.stats.rhs_evals += 1;
+        control::initial_step(
+            self.t,
+            &self.z[..self.n],
+            &self.f0,
+            direction,
+            self.tableau.error_order,
+            self.options.tolerances,
+            h_max,
+            |t, y, out| sys.rhs(t, y, out),
+        )
+    }
+
+    fn try_step(&mut self, h: f64, _level: Option<i64>) -> Result<f64, IntegrationError> {
+        self.attempt(h)
+    }
+
+    fn accept_step(&mut self, t_new: f64, _h: f64) {
+        self.accept(t_new);
+    }
+
+    fn count_rejection(&mut self) {
+        self.stats.rejected += 1;
+    }
+
+    fn non_finite_error(&self) -> IntegrationError {
+        self.non_finite()
+    }
+
+    fn step_too_small_error(&self, h: f64, h_min: f64) -> IntegrationError {
+        self.step_too_small(h, h_min)
+    }
+}
+
 impl<S: System> Stepper for Rodas5P<S> {
     fn dim(&self) -> usize {
         self.n
@@ -455,82 +490,10 @@ impl<S: System> Stepper for Rodas5P<S> {
     ///   step start, or attempts stay non-finite down to the step floor;
     /// - [`IntegrationError::StepSizeTooSmall`]: `|h| < 16 ε |τ|`.
     fn step(&mut self, t_limit: f64) -> Result<(), IntegrationError> {
-        if t_limit.is_nan() {
-            return Err(IntegrationError::InvalidSetting {
-                name: "t_limit",
-                value: t_limit.to_string(),
-                expected: "a number",
-            });
-        }
-        if t_limit == self.t {
-            return Ok(());
-        }
-        let direction = (t_limit - self.t).signum();
-        self.ensure_start()?;
-        if self.h_abs == 0.0 || direction != self.direction {
-            let h_max = self.options.h_max;
-            self.h_abs = match self.options.h_init {
-                Some(h) => h.min(h_max),
-                None => {
-                    let n = self.n;
-                    let sys = &self.system;
-                    self.stats.rhs_evals += 1;
-                    control::initial_step(
-                        self.t,
-                        &self.z[..n],
-                        &self.f0,
-                        direction,
-                        self.tableau.error_order,
-                        self.options.tolerances,
-                        h_max,
-                        |t, y, out| sys.rhs(t, y, out),
-                    )
-                }
-            };
-            self.direction = direction;
-            self.controller = PiController::new(self.tableau.error_order, PI_BETA);
-        }
-
-        let h_min = H_MIN_RELATIVE * self.t.abs() + f64::MIN_POSITIVE;
-        let mut non_finite = false;
-        loop {
-            let remaining = (t_limit - self.t).abs();
-            let mut h_abs = self.h_abs.min(self.options.h_max);
-            // Stretch by up to 1 % rather than leave a sliver of a step.
-            let last = 1.01 * h_abs >= remaining;
-            if last {
-                h_abs = remaining;
-            } else if h_abs < h_min {
-                return Err(if non_finite {
-                    self.non_finite()
-                } else {
-                    self.step_too_small(direction * h_abs, h_min)
-                });
-            }
-            let h = direction * h_abs;
-            let err = self.attempt(h)?;
-            let decision = self.controller.decide(h_abs, err);
-            if decision.accept {
-                self.accept(if last { t_limit } else { self.t + h });
-                self.h_abs = decision.h_next;
-                return Ok(());
-            }
-            self.stats.rejected += 1;
-            if err.is_finite() {
-                self.h_abs = decision.h_next;
-            } else {
-                non_finite = true;
-                self.h_abs = h_abs * MIN_FACTOR;
-            }
-            if last && self.h_abs < h_min {
-                // Even the remaining sliver failed and cannot be split further.
-                return Err(if non_finite {
-                    self.non_finite()
-                } else {
-                    self.step_too_small(direction * self.h_abs, h_min)
-                });
-            }
-        }
+        let (mut sizes, options) = (self.sizes, self.options);
+        let result = control::adaptive_step(self, &mut sizes, &options, t_limit);
+        self.sizes = sizes;
+        result
     }
 
     /// Order-4 continuous extension of the state:
@@ -564,6 +527,7 @@ impl<S: System> Stepper for Rodas5P<S> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::integrate::control::{PiController, PI_BETA};
     use crate::integrate::Tolerances;
 
     // ---------------------------------------------------------------- systems
