@@ -6,12 +6,12 @@
 //!
 //! - one right-hand side + Jacobian evaluation of the hybrid (the unit of work
 //!   of a Rosenbrock step);
-//! - the hybrid trajectory τ ∈ [0, 1000] at rtol = atol = 1e-7 (the paper's
+//! - the hybrid trajectory τ ∈ [0, 10⁴] at rtol = atol = 1e-7 (the paper's
 //!   setting) with DP5, Rodas5P and the exponential Runge–Kutta method, from
 //!   the rest state, μ̄ = 1.2 (equal tolerance, not equal accuracy: at this
 //!   tolerance the exponential method's global error is the largest).
 //!
-//! Sample sizes are kept small (DP5 takes ≈ 0.9 M steps per run) so that the
+//! Sample sizes are kept small (DP5 takes ≈ 8.9 M steps per run) so that the
 //! whole bench finishes in a few minutes. For accuracy at equal work see
 //! `examples/work_precision.rs` and `bench/RESULTS-solvers.md`.
 
@@ -44,16 +44,16 @@ fn trajectories(c: &mut Criterion) {
         },
         ..StepperOptions::default()
     };
-    let mut group = c.benchmark_group("hybrid tau 1000 tol 1e-7");
+    let mut group = c.benchmark_group("hybrid tau 1e4 tol 1e-7");
     group
         .sample_size(10)
         .warm_up_time(Duration::from_secs(1))
-        .measurement_time(Duration::from_secs(10));
+        .measurement_time(Duration::from_secs(30));
     for solver in [Solver::Exp, Solver::Stiff, Solver::Dp5] {
         group.bench_function(solver.to_string(), |b| {
             b.iter(|| {
                 let mut st = make_stepper(solver, &sys, 0.0, &y0, &[], options).unwrap();
-                integrate_to(st.as_mut(), 1000.0).unwrap();
+                integrate_to(st.as_mut(), 1e4).unwrap();
                 black_box(st.stats())
             })
         });
