@@ -85,7 +85,7 @@ fn main() {
                 "{}",
                 serde_json::json!({"seconds": secs, "exponents": l.exponents,
                     "stderr": l.exponents_stderr, "accepted": l.stats.accepted,
-                    "rejected": l.stats.rejected})
+                    "rejected": l.stats.rejected, "matrix_functions": l.stats.matrix_functions})
             );
         }
         _ => panic!("mode: traj | lyap"),
