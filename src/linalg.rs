@@ -80,8 +80,16 @@ impl Lu {
     /// Solve `A x = b` in place (`b` becomes `x`), using the last factorisation.
     /// `scratch` must have length ≥ n.
     pub fn solve_in_place(&self, b: &mut [f64], scratch: &mut [f64]) {
-        // Slices and zipped iterators rather than indexed loops: this solve is the
-        // innermost kernel of the Rosenbrock stages (1 + k solves per stage).
+        // The innermost kernel of the Rosenbrock stages (1 + k solves per stage):
+        // sizes 2–6 are unrolled, with the same arithmetic in the same order.
+        match self.n {
+            2 => return self.solve_fixed::<2>(b),
+            3 => return self.solve_fixed::<3>(b),
+            4 => return self.solve_fixed::<4>(b),
+            5 => return self.solve_fixed::<5>(b),
+            6 => return self.solve_fixed::<6>(b),
+            _ => {}
+        }
         let n = self.n;
         let x = &mut scratch[..n];
         for (xi, &p) in x.iter_mut().zip(&self.perm) {
@@ -99,6 +107,30 @@ impl Lu {
             head[i] = (head[i] - s) * self.inv_diag[i];
         }
         b[..n].copy_from_slice(x);
+    }
+
+    #[inline(always)]
+    fn solve_fixed<const N: usize>(&self, b: &mut [f64]) {
+        let (lu, perm, inv_diag) = (&self.lu[..N * N], &self.perm[..N], &self.inv_diag[..N]);
+        let mut x = [0.0; N];
+        for (xi, &p) in x.iter_mut().zip(perm) {
+            *xi = b[p];
+        }
+        for i in 1..N {
+            let mut sum = 0.0;
+            for j in 0..i {
+                sum += lu[i * N + j] * x[j];
+            }
+            x[i] -= sum;
+        }
+        for i in (0..N).rev() {
+            let mut sum = 0.0;
+            for j in i + 1..N {
+                sum += lu[i * N + j] * x[j];
+            }
+            x[i] = (x[i] - sum) * inv_diag[i];
+        }
+        b[..N].copy_from_slice(&x);
     }
 }
 
