@@ -14,7 +14,10 @@
 //! (the rows of `a` sum to `c_i φ1(c_i hL)`, which turns the `N_1` terms into `f0`).
 //! `L` is treated exactly, so the stiff interface mode of the hybrid pendulum
 //! (eigenvalue ≈ −2365, all in `L`) limits neither stability nor accuracy, and
-//! the method has **no order reduction**: the step is set by the pendulum alone.
+//! the pendulum's variables show **no order reduction** (order 4 measured over
+//! h|λ| = 30…240): the step is set by the pendulum alone. The interface's
+//! internal state θp'' (the stiff mode's quasi-static response) carries a small
+//! local error of order h²/λ², which the error estimate does not see (see the tableau).
 //! Nothing is factored or solved; a step costs matrix–vector products with
 //! `n × n` coefficient matrices and five evaluations of `f`.
 //!
