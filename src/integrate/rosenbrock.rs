@@ -104,7 +104,7 @@ impl<S: System> Rodas5P<S> {
     ///
     /// # Errors
     /// [`IntegrationError::InvalidSetting`] for invalid tolerances, step
-    /// settings or mismatched lengths (see [`super::validate`]).
+    /// settings or mismatched lengths.
     pub fn new(
         system: S,
         t0: f64,
