@@ -154,10 +154,24 @@ pub(crate) trait Adaptive {
     fn accept_step(&mut self, t_new: f64, h: f64);
     /// Count a rejected attempt.
     fn count_rejection(&mut self);
+    /// The current state (without tangent columns), for error reports.
+    fn current_state(&self) -> &[f64];
     /// `NonFiniteState` at the current state.
-    fn non_finite_error(&self) -> IntegrationError;
+    fn non_finite_error(&self) -> IntegrationError {
+        IntegrationError::NonFiniteState {
+            tau: self.time(),
+            state: self.current_state().to_vec(),
+        }
+    }
     /// `StepSizeTooSmall` at the current state.
-    fn step_too_small_error(&self, h: f64, h_min: f64) -> IntegrationError;
+    fn step_too_small_error(&self, h: f64, h_min: f64) -> IntegrationError {
+        IntegrationError::StepSizeTooSmall {
+            tau: self.time(),
+            h,
+            h_min,
+            state: self.current_state().to_vec(),
+        }
+    }
 }
 
 /// Step-size state kept between the steps of an [`Adaptive`] method.

@@ -366,13 +366,6 @@ impl<S: System> ExpRk4<S> {
         }
     }
 
-    fn non_finite(&self) -> IntegrationError {
-        IntegrationError::NonFiniteState {
-            tau: self.t,
-            state: self.z[..self.n].to_vec(),
-        }
-    }
-
     /// `N_aug` at `(τ, z)` into `out`, given `f(τ, y)` in `f_y` (and, with
     /// tangents, the non-zeros of `J(τ, y) − L` in `jac_minus_l`: the Jacobian
     /// of the nonlinearity, sparse for the models here — the hybrid's has 4 entries).
@@ -449,7 +442,7 @@ impl<S: System> ExpRk4<S> {
         self.work.f_stage = f;
         self.work.jac = jac;
         if !(self.f0.iter().all(|x| x.is_finite()) && self.n0.iter().all(|x| x.is_finite())) {
-            return Err(self.non_finite());
+            return Err(control::Adaptive::non_finite_error(self));
         }
         self.start_valid = true;
         Ok(())
@@ -514,7 +507,7 @@ impl<S: System> ExpRk4<S> {
         if !self.current.iter().all(|x| x.is_finite()) {
             self.current_key = None;
             self.current_h = f64::NAN;
-            return Err(self.non_finite());
+            return Err(control::Adaptive::non_finite_error(self));
         }
         Ok(())
     }
@@ -648,15 +641,6 @@ impl<S: System> ExpRk4<S> {
         self.accept(self.t + h, h);
         Ok(err)
     }
-
-    fn step_too_small(&self, h: f64, h_min: f64) -> IntegrationError {
-        IntegrationError::StepSizeTooSmall {
-            tau: self.t,
-            h,
-            h_min,
-            state: self.z[..self.n].to_vec(),
-        }
-    }
 }
 
 impl<S: System> control::Adaptive for ExpRk4<S> {
@@ -704,12 +688,8 @@ impl<S: System> control::Adaptive for ExpRk4<S> {
         self.stats.rejected += 1;
     }
 
-    fn non_finite_error(&self) -> IntegrationError {
-        self.non_finite()
-    }
-
-    fn step_too_small_error(&self, h: f64, h_min: f64) -> IntegrationError {
-        self.step_too_small(h, h_min)
+    fn current_state(&self) -> &[f64] {
+        &self.z[..self.n]
     }
 }
 

@@ -172,13 +172,6 @@ impl<S: System> Rodas5P<S> {
         }
     }
 
-    fn non_finite(&self) -> IntegrationError {
-        IntegrationError::NonFiniteState {
-            tau: self.t,
-            state: self.z[..self.n].to_vec(),
-        }
-    }
-
     /// Evaluate `f, J, ∂f/∂τ` (and `∂J/∂τ` with tangents) at the step start,
     /// once per accepted step: a rejected attempt reuses them.
     fn ensure_start(&mut self) -> Result<(), IntegrationError> {
@@ -196,7 +189,7 @@ impl<S: System> Rodas5P<S> {
         self.stats.jacobian_evals += 1;
         let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
         if !(finite(&self.f0) && finite(&self.jac0) && finite(&self.dfdt0) && finite(&self.djdt0)) {
-            return Err(self.non_finite());
+            return Err(control::Adaptive::non_finite_error(self));
         }
         self.start_valid = true;
         Ok(())
@@ -391,15 +384,6 @@ impl<S: System> Rodas5P<S> {
     pub(crate) fn last_error_estimate(&self) -> &[f64] {
         &self.work.err
     }
-
-    fn step_too_small(&self, h: f64, h_min: f64) -> IntegrationError {
-        IntegrationError::StepSizeTooSmall {
-            tau: self.t,
-            h,
-            h_min,
-            state: self.z[..self.n].to_vec(),
-        }
-    }
 }
 
 impl<S: System> control::Adaptive for Rodas5P<S> {
@@ -438,12 +422,8 @@ impl<S: System> control::Adaptive for Rodas5P<S> {
         self.stats.rejected += 1;
     }
 
-    fn non_finite_error(&self) -> IntegrationError {
-        self.non_finite()
-    }
-
-    fn step_too_small_error(&self, h: f64, h_min: f64) -> IntegrationError {
-        self.step_too_small(h, h_min)
+    fn current_state(&self) -> &[f64] {
+        &self.z[..self.n]
     }
 }
 
