@@ -30,6 +30,21 @@ pub enum IntegrationError {
         /// State at `tau`.
         state: Vec<f64>,
     },
+    /// An explicit method's stability bound alone needs more steps than the
+    /// budget: refused before stepping, instead of running for hours.
+    #[error("an explicit method needs at least {steps_needed:.2e} steps from tau = {tau} to tau = {target}, more than the budget of {max_steps}: its stable step is at most {step_bound:.2e} for this system's Jacobian trace; use the stiff solver")]
+    BeyondStabilityBudget {
+        /// Time of the start.
+        tau: f64,
+        /// Time that was to be reached.
+        target: f64,
+        /// Lower bound on the steps, `|target − tau| / step_bound`.
+        steps_needed: f64,
+        /// The step budget.
+        max_steps: u64,
+        /// Upper bound on a stable step ([`crate::integrate::Stepper::stable_step_bound`]).
+        step_bound: f64,
+    },
     /// The state (or a stage) became NaN or infinite.
     #[error("non-finite state at tau = {tau} (state {state:?})")]
     NonFiniteState {

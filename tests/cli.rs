@@ -66,6 +66,16 @@ fn bad_inputs_get_one_line_errors_with_exit_code_2() {
             vec!["simulate", "--system", "hybrid", "--hybrid-state", "1,2"],
             "hybrid initial state",
         ),
+        // |tr J| = 1.2e13: beyond the verified stiffness; a massless actuator is suggested.
+        (vec!["simulate", "--m-a", "1e-10"], "m_a = 0"),
+        // Stiff enough that DP5's stability bound alone exceeds its step budget:
+        // refused at once rather than stepping for minutes.
+        (
+            vec![
+                "simulate", "--solver", "dp5", "--m-a", "1e-6", "--t-end", "3",
+            ],
+            "use the stiff solver",
+        ),
     ];
     for (args, needle) in cases {
         let o = hybridsim(&args);

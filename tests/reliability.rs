@@ -7,6 +7,7 @@
 
 use hybridsim::models::Parameters;
 use proptest::prelude::*;
+use proptest::test_runner::RngSeed;
 use std::path::Path;
 use std::process::{Child, Command, Output, Stdio};
 use std::time::{Duration, Instant};
@@ -176,12 +177,26 @@ fn any_value() -> impl Strategy<Value = f64> {
     ]
 }
 
+/// The cases CI runs: a fixed seed, so that a submission is judged on the same
+/// inputs as the run before it. Explore others with, e.g.,
+/// `PROPTEST_RNG_SEED=7 PROPTEST_CASES=2000 cargo test --release --test reliability`.
+fn config(cases: u32) -> ProptestConfig {
+    let mut config = ProptestConfig::default();
+    if std::env::var_os("PROPTEST_CASES").is_none() {
+        config.cases = cases;
+    }
+    if std::env::var_os("PROPTEST_RNG_SEED").is_none() {
+        config.rng_seed = RngSeed::Fixed(20_261_213);
+    }
+    config
+}
+
 const FLAGS: [&str; 9] = [
     "mu-bar", "omega", "gamma", "l-c", "m-a", "gamma-a", "k-a", "k-p", "k-i",
 ];
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 256, ..ProptestConfig::default() })]
+    #![proptest_config(config(256))]
 
     /// `validate` and the model constructors never panic; errors are one line.
     #[test]
@@ -205,7 +220,7 @@ proptest! {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig { cases: 32, ..ProptestConfig::default() })]
+    #![proptest_config(config(32))]
 
     /// `simulate` with random flag values: exit 0 with a finite CSV, or exit 2
     /// with a one-line error; never a panic.

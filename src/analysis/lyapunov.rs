@@ -466,6 +466,7 @@ fn discrete_qr<S: System>(
     let transient_intervals = (settings.transient / dt).ceil() as usize;
     let mut acc = Accumulator::new(m, settings);
     let total = transient_intervals + acc.total_intervals;
+    crate::integrate::ensure_reachable(stepper.as_ref(), t0 + total as f64 * dt)?;
     let mut trace_integral = 0.0;
     for j in 1..=total {
         // Times as t0 + j·Δτ (not repeated addition) so the grid does not drift.
@@ -703,6 +704,7 @@ fn continuous_qr<S: System>(
     let transient_intervals = (settings.transient / dt).ceil() as usize;
     let mut acc = Accumulator::new(m, settings);
     let total = transient_intervals + acc.total_intervals;
+    crate::integrate::ensure_reachable(stepper.as_ref(), t0 + total as f64 * dt)?;
     let mut trace_integral = 0.0;
     let rho = n + n * k;
     for j in 1..=total {

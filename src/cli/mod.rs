@@ -55,15 +55,21 @@ pub fn exit_code(err: &anyhow::Error) -> u8 {
                 hybridsim::Error::InvalidParameter { .. }
                 | hybridsim::Error::Config { .. }
                 | hybridsim::Error::UnstableInterface { .. } => EXIT_USAGE,
-                hybridsim::Error::Integration(hybridsim::IntegrationError::InvalidSetting {
-                    ..
-                }) => EXIT_USAGE,
+                hybridsim::Error::Integration(
+                    hybridsim::IntegrationError::InvalidSetting { .. }
+                    | hybridsim::IntegrationError::BeyondStabilityBudget { .. },
+                ) => EXIT_USAGE,
                 hybridsim::Error::Interrupted => EXIT_INTERRUPTED,
                 _ => EXIT_FAILURE,
             };
         }
         if let Some(e) = cause.downcast_ref::<hybridsim::IntegrationError>() {
-            return if matches!(e, hybridsim::IntegrationError::InvalidSetting { .. }) {
+            // Refused before any work: the solver does not suit the inputs.
+            return if matches!(
+                e,
+                hybridsim::IntegrationError::InvalidSetting { .. }
+                    | hybridsim::IntegrationError::BeyondStabilityBudget { .. }
+            ) {
                 EXIT_USAGE
             } else {
                 EXIT_FAILURE

@@ -295,13 +295,24 @@ pub fn initial_step(
 ) -> f64 {
     let n = y0.len();
     let scale = |i: usize| tol.atol + tol.rtol * y0[i].abs();
+    // Scaled by the largest entry before squaring: a very stiff system (an
+    // actuator pole at −1e80, say) has |f| so large that the plain sum of
+    // squares overflows, and `(0.01 / ∞)^(1/(p+1))` would return h = 0.
     let rms = |v: &[f64]| -> f64 {
-        (v.iter()
+        let big = v
+            .iter()
             .enumerate()
-            .map(|(i, x)| (x / scale(i)).powi(2))
-            .sum::<f64>()
-            / n as f64)
-            .sqrt()
+            .map(|(i, x)| (x / scale(i)).abs())
+            .fold(0.0, f64::max);
+        if big == 0.0 || !big.is_finite() {
+            return big;
+        }
+        let sum: f64 = v
+            .iter()
+            .enumerate()
+            .map(|(i, x)| (x / scale(i) / big).powi(2))
+            .sum();
+        big * (sum / n as f64).sqrt()
     };
     let d0 = rms(y0);
     let d1 = rms(f0);
@@ -325,12 +336,37 @@ pub fn initial_step(
     } else {
         (0.01 / d1.max(d2)).powf(1.0 / (p as f64 + 1.0))
     };
-    (100.0 * h0).min(h1).min(h_max)
+    let h = (100.0 * h0).min(h1).min(h_max);
+    // An infinite d2 (an overflowing rhs) still leaves h0 as a usable guess.
+    if h > 0.0 {
+        h
+    } else {
+        h0
+    }
 }
 
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn initial_step_is_positive_when_the_rhs_sum_of_squares_overflows() {
+        // y' = −1e80 (y − 1e80): |f| ≈ 1e160 at y = 0, so Σ (f/atol)² overflows.
+        let tol = Tolerances {
+            rtol: 1e-7,
+            atol: 1e-7,
+        };
+        let lambda = -1e80;
+        let rhs = |_: f64, y: &[f64], out: &mut [f64]| out[0] = lambda * (y[0] - 1e80);
+        let mut f0 = [0.0];
+        rhs(0.0, &[0.0], &mut f0);
+        let h = initial_step(0.0, &[0.0], &f0, 1.0, 5, tol, 1.0, rhs);
+        assert!(h > 0.0 && h.is_finite(), "{h}");
+        // Unchanged for an ordinary problem: for y' = 1 from 0, d0 = 0 gives
+        // h0 = 1e-6 and d2 = 0, so h = min(100 h0, (0.01 / d1)^(1/6)) = 1e-4.
+        let h = initial_step(0.0, &[0.0], &[1.0], 1.0, 5, tol, 1.0, |_, _, o| o[0] = 1.0);
+        assert!((h - 1e-4).abs() < 1e-18, "{h}");
+    }
 
     #[test]
     fn error_norm_is_rms_in_tolerance_units() {

@@ -79,11 +79,16 @@ pub(crate) struct Budget {
 }
 
 impl Budget {
-    pub(crate) fn new(stepper: &dyn Stepper) -> Self {
-        Budget {
+    /// The budget of a call that is to reach `target`.
+    ///
+    /// # Errors
+    /// [`IntegrationError::BeyondStabilityBudget`] (see [`ensure_reachable`]).
+    pub(crate) fn new(stepper: &dyn Stepper, target: f64) -> Result<Self, IntegrationError> {
+        ensure_reachable(stepper, target)?;
+        Ok(Budget {
             start: steps(&stepper.stats()),
             max_steps: stepper.max_steps(),
-        }
+        })
     }
 
     /// # Errors
@@ -99,6 +104,29 @@ impl Budget {
         }
         Ok(())
     }
+}
+
+/// Refuse a span that the stepper's stability bound alone puts beyond its budget:
+/// `|target − t| / stable_step_bound > max_steps`. DP5 on the hybrid with a
+/// near-massless actuator would otherwise step for hours before failing.
+///
+/// # Errors
+/// [`IntegrationError::BeyondStabilityBudget`].
+pub fn ensure_reachable(stepper: &dyn Stepper, target: f64) -> Result<(), IntegrationError> {
+    let Some(step_bound) = stepper.stable_step_bound() else {
+        return Ok(());
+    };
+    let steps_needed = (target - stepper.t()).abs() / step_bound;
+    if steps_needed > stepper.max_steps() as f64 {
+        return Err(IntegrationError::BeyondStabilityBudget {
+            tau: stepper.t(),
+            target,
+            steps_needed,
+            max_steps: stepper.max_steps(),
+            step_bound,
+        });
+    }
+    Ok(())
 }
 
 fn check_finite(name: &'static str, v: f64) -> Result<(), IntegrationError> {
@@ -121,7 +149,7 @@ fn check_finite(name: &'static str, v: f64) -> Result<(), IntegrationError> {
 /// [`IntegrationError::InvalidSetting`] for a non-finite `t_end`.
 pub fn integrate_to(stepper: &mut dyn Stepper, t_end: f64) -> Result<(), IntegrationError> {
     check_finite("t_end", t_end)?;
-    let budget = Budget::new(stepper);
+    let budget = Budget::new(stepper, t_end)?;
     while stepper.t() != t_end {
         budget.check(stepper, t_end)?;
         stepper.step(t_end)?;
@@ -171,7 +199,7 @@ pub fn sample_at(stepper: &mut dyn Stepper, times: &[f64]) -> Result<Trajectory,
         }
         previous = tr;
     }
-    let budget = Budget::new(stepper);
+    let budget = Budget::new(stepper, t_last)?;
     let mut y = vec![0.0; n];
     for &tr in times {
         while (tr - stepper.t()) * direction > 0.0 {

@@ -82,7 +82,7 @@ where
             expected: "a finite number",
         });
     }
-    let budget = Budget::new(stepper);
+    let budget = Budget::new(stepper, t_end)?;
     let mut y = vec![0.0; stepper.dim()];
     let mut count = 0;
     let mut t_a = stepper.t();

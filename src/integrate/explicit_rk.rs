@@ -514,6 +514,12 @@ impl<S: System> Stepper for ExplicitRk<S> {
     fn max_steps(&self) -> u64 {
         self.options.max_steps
     }
+    /// `h ≤ R n / |tr J|`: stability needs `h |λ| ≤ R` (the tableau's
+    /// `stability_radius`) for every eigenvalue, and `ρ(J) ≥ |tr J| / n`.
+    fn stable_step_bound(&self) -> Option<f64> {
+        let trace = self.system.constant_trace()?;
+        (trace != 0.0).then(|| self.tableau.stability_radius * self.n as f64 / trace.abs())
+    }
 }
 
 /// Dormand–Prince 5(4) with Hairer's PI step control and 4th-order dense
@@ -585,6 +591,9 @@ impl<S: System> Stepper for Dopri5<S> {
     }
     fn max_steps(&self) -> u64 {
         self.0.max_steps()
+    }
+    fn stable_step_bound(&self) -> Option<f64> {
+        self.0.stable_step_bound()
     }
 }
 

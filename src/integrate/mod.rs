@@ -32,7 +32,9 @@ use crate::error::IntegrationError;
 use crate::system::System;
 use serde::{Deserialize, Serialize};
 
-pub use driver::{integrate_to, sample_at, stroboscopic_times, uniform_times, Trajectory};
+pub use driver::{
+    ensure_reachable, integrate_to, sample_at, stroboscopic_times, uniform_times, Trajectory,
+};
 pub use events::{find_events, locate_events, Crossing, Event, EventAction};
 
 /// Error tolerances: a component is accepted when
@@ -169,6 +171,12 @@ pub trait Stepper {
     fn stats(&self) -> StepStats;
     /// Step budget of one driver call.
     fn max_steps(&self) -> u64;
+    /// An upper bound on any step the method can take stably on this system,
+    /// if one is known (explicit methods on a system with a constant trace);
+    /// the drivers refuse a span that would need more than the budget.
+    fn stable_step_bound(&self) -> Option<f64> {
+        None
+    }
 }
 
 /// Build a stepper for `system` starting at `(t0, y0)` with tangent columns

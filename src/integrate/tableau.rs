@@ -43,6 +43,9 @@ pub struct ExplicitTableau {
     /// First Same As Last: the last row of `A` equals `b` and `c_s = 1`, so the
     /// last stage of an accepted step is the first stage of the next one.
     pub fsal: bool,
+    /// Radius of a disk about the origin that contains the stability region
+    /// `{z : |R(z)| ≤ 1}`: no step with `h ρ(J) > stability_radius` is stable.
+    pub stability_radius: f64,
 }
 
 impl ExplicitTableau {
@@ -162,6 +165,9 @@ pub const DORMAND_PRINCE_54: ExplicitTableau = ExplicitTableau {
     error_order: 4,
     dense_order: 4,
     fsal: true,
+    // The region reaches |z| ≈ 3.98 (not on the real axis, where it ends at
+    // −3.31); test `stability_region_lies_inside_the_stated_radius`.
+    stability_radius: 4.0,
 };
 
 #[cfg(test)]
@@ -169,6 +175,48 @@ mod tests {
     use super::*;
 
     const T: ExplicitTableau = DORMAND_PRINCE_54;
+
+    /// `|R(z)|`, `R(z) = 1 + z bᵀ (I − zA)⁻¹ 1`, by the stage recursion
+    /// `g_i = z (1 + Σ_j a_ij g_j)`, `R = 1 + Σ b_i g_i` (Hairer II §IV.2).
+    fn stability_function_modulus(t: &ExplicitTableau, z: num_complex::Complex64) -> f64 {
+        let mut g: Vec<num_complex::Complex64> = Vec::new();
+        for row in t.a {
+            let sum: num_complex::Complex64 = row.iter().zip(&g).map(|(a, gj)| *a * gj).sum();
+            g.push(z * (1.0 + sum));
+        }
+        (1.0 + t
+            .b
+            .iter()
+            .zip(&g)
+            .map(|(b, gi)| *b * gi)
+            .sum::<num_complex::Complex64>())
+        .norm()
+    }
+
+    #[test]
+    fn stability_region_lies_inside_the_stated_radius() {
+        let mut largest_stable = 0.0_f64;
+        for k in 0..=720 {
+            let direction =
+                num_complex::Complex64::from_polar(1.0, std::f64::consts::PI * k as f64 / 720.0);
+            for i in 0..=5000 {
+                let r = 0.01 * i as f64;
+                if stability_function_modulus(&T, r * direction) <= 1.0 {
+                    largest_stable = largest_stable.max(r);
+                }
+            }
+        }
+        // Tight: the region reaches within 1 % of the radius (3.98), and no
+        // point of |z| ∈ [4, 50] on 721 rays is stable.
+        assert!(largest_stable < T.stability_radius, "{largest_stable}");
+        assert!(
+            largest_stable > 0.99 * T.stability_radius,
+            "{largest_stable}"
+        );
+        // On the negative real axis, the classical −3.3 (Hairer II Fig. IV.2.1).
+        assert!(stability_function_modulus(&T, (-3.30).into()) < 1.0);
+        assert!(stability_function_modulus(&T, (-3.32).into()) > 1.0);
+    }
 
     fn dot(u: &[f64], v: &[f64]) -> f64 {
         u.iter().zip(v).map(|(a, b)| a * b).sum()

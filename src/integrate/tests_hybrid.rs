@@ -229,3 +229,84 @@ fn dp5_work_snapshot_hybrid_mu_0_7() {
         }
     );
 }
+
+/// Largest slow-state deviation (θc, θc', θp, θp') of the exponential method at
+/// tol 1e-7 from Rodas5P at 1e-11 on τ ∈ [0, 3], for actuator mass `m_a`.
+fn exponential_error_at_actuator_mass(m_a: f64) -> f64 {
+    let sys = Parameters {
+        m_a,
+        ..Parameters::default()
+    }
+    .hybrid()
+    .unwrap();
+    let y0 = sys.initial_state(0.0, 0.0);
+    let times = uniform_times(0.0, 3.0, 0.5).unwrap();
+    let reference = sample(&sys, &y0, Solver::Stiff, 1e-11, &times);
+    let exp = sample(&sys, &y0, Solver::Exp, 1e-7, &times);
+    exp.iter()
+        .zip(reference.iter())
+        .flat_map(|((_, a), (_, b))| (0..4).map(move |i| (a[i] - b[i]).abs()))
+        .fold(0.0, f64::max)
+}
+
+#[test]
+fn fast_interface_edge_of_the_envelope() {
+    // Ma = 2e-9 puts |tr J| at 5.9e11, just inside `MAX_STIFFNESS`. The
+    // exponential method treats gravity explicitly, and its coupling into the
+    // interface row grows like 1/Ma; inside the envelope its error must stay
+    // at the level of the paper's Ma = 0.5. Measured 6.9e-6 (Ma = 0.5) and
+    // 1.6e-5 (Ma = 2e-9); outside, at Ma = 3e-10, it was 1.6e-4.
+    let fast = Parameters {
+        m_a: 2e-9,
+        ..Parameters::default()
+    }
+    .hybrid()
+    .unwrap();
+    let trace = fast.jacobian_trace().abs();
+    assert!(
+        trace > 0.5 * crate::models::hybrid::MAX_STIFFNESS
+            && trace <= crate::models::hybrid::MAX_STIFFNESS,
+        "{trace:e}"
+    );
+    let paper = exponential_error_at_actuator_mass(0.5);
+    let edge = exponential_error_at_actuator_mass(2e-9);
+    eprintln!("exp error: Ma = 0.5 → {paper:.2e}, Ma = 2e-9 → {edge:.2e}");
+    assert!(paper < 2e-5, "{paper:e}");
+    assert!(edge < 3.0 * paper, "{edge:e} vs {paper:e}");
+}
+
+#[test]
+fn dp5_stability_bound_is_a_lower_bound_and_refuses_hopeless_spans() {
+    // Paper parameters: DP5 is stability-limited on the −2365 mode, and the
+    // bound from the trace, R n / |tr J| = 4·5/2366 = 8.5e-3, must not exceed
+    // the steps it actually takes (measured mean step ≈ 1.4e-3).
+    let sys = hybrid(0.7);
+    let y0 = sys.initial_state(0.0, 0.0);
+    let mut st = make_stepper(Solver::Dp5, &sys, 0.0, &y0, &[], options(1e-7)).unwrap();
+    let bound = st.stable_step_bound().unwrap();
+    assert!((bound - 20.0 / sys.jacobian_trace().abs()).abs() < 1e-15);
+    integrate_to(st.as_mut(), 200.0).unwrap();
+    let steps = st.stats().accepted + st.stats().rejected;
+    assert!(steps as f64 >= 200.0 / bound, "{steps} < {}", 200.0 / bound);
+    // Ma = 1e-6 (|tr J| = 1.2e9): at least 1.8e8 steps to τ = 3, over the
+    // budget of 1e8; refused before the first step.
+    let stiff = Parameters {
+        m_a: 1e-6,
+        ..Parameters::default()
+    }
+    .hybrid()
+    .unwrap();
+    let mut st = make_stepper(Solver::Dp5, &stiff, 0.0, &y0, &[], options(1e-7)).unwrap();
+    let err = integrate_to(st.as_mut(), 3.0).unwrap_err();
+    assert!(
+        matches!(
+            err,
+            crate::error::IntegrationError::BeyondStabilityBudget { .. }
+        ),
+        "{err}"
+    );
+    assert_eq!(st.stats().accepted + st.stats().rejected, 0);
+    // The implicit solvers have no such bound.
+    let st = make_stepper(Solver::Stiff, &stiff, 0.0, &y0, &[], options(1e-7)).unwrap();
+    assert!(st.stable_step_bound().is_none());
+}

@@ -4,6 +4,18 @@ use super::{Forcing, Interface};
 use crate::error::{Error, Result};
 use crate::system::System;
 
+/// Largest `|tr J|` accepted, the stiffness of the hybrid's fastest mode (the
+/// trace is state-independent and, all modes decaying, bounds the fastest rate).
+///
+/// Why a bound: the explicit exponential method treats gravity explicitly, and
+/// its coupling into the fast interface row grows like `1/Ma`; its error at
+/// tol 1e-7 on τ ≤ 3 stays at ≈ 1.6·10⁻⁵ up to `|tr J| ≈ 1.2·10¹²` (Ma = 1e-9)
+/// (test `fast_interface_edge_of_the_envelope`) and was measured tenfold
+/// larger at 4·10¹² (Ma = 3e-10).
+/// Rodas5P goes further, but nothing physical does: the paper's actuator has
+/// `|tr J| ≈ 2366`, and a thousand-million-fold faster one is massless (`Ma = 0`).
+pub const MAX_STIFFNESS: f64 = 1e12;
+
 /// The split rod of Fig. 5 joined by an interface `Dc(s) θc = Dp(s) θp`.
 ///
 /// Eq. (24): `(Lc³/3) θc'' + (Lp³/3 + Lc Lp) θp'' + γ θc' + (Lc²/2) sin θc + (Lp Lc + Lp²/2) sin θp = μ(τ)`,
@@ -47,7 +59,7 @@ impl HybridPendulum {
     ///
     /// # Errors
     /// [`Error::InvalidParameter`] for `Lc ∉ (0, 1)`, negative or non-finite `γ`,
-    /// or a singular highest-derivative system.
+    /// a singular highest-derivative system, or `|tr J|` above [`MAX_STIFFNESS`].
     pub fn new(l_c: f64, gamma: f64, forcing: Forcing, interface: Interface) -> Result<Self> {
         if !(l_c > 0.0 && l_c < 1.0) {
             return Err(Error::invalid(
@@ -95,7 +107,7 @@ impl HybridPendulum {
             k[j] = minv[0][0] * l0[j] + minv[0][1] * l1[j];
             k[n + j] = minv[1][0] * l0[j] + minv[1][1] * l1[j];
         }
-        Ok(HybridPendulum {
+        let hybrid = HybridPendulum {
             l_c,
             gamma,
             forcing,
@@ -105,7 +117,18 @@ impl HybridPendulum {
             g_p: l_p * l_c + l_p * l_p / 2.0,
             k,
             s: [minv[0][0], minv[1][0]],
-        })
+        };
+        let trace = hybrid.jacobian_trace();
+        if !(trace.abs() <= MAX_STIFFNESS) {
+            return Err(Error::invalid(
+                "interface",
+                format!("{trace:.3e} for tr J (Dp(s) = {})", hybrid.interface.d_p),
+                "|tr J| <= 1e12, the stiffness hybridsim's solvers are verified to; \
+                 an actuator this much faster than the pendulum (small m_a or l_c, \
+                 large gains) is better modelled as massless, m_a = 0",
+            ));
+        }
+        Ok(hybrid)
     }
 
     /// `Lp = 1 − Lc`.
@@ -267,6 +290,27 @@ mod tests {
             Interface::paper(0.5, 25.0, 12.5, 10.0, 3.0).unwrap(),
         )
         .unwrap()
+    }
+
+    #[test]
+    fn interfaces_beyond_the_stiffness_envelope_are_a_clear_error() {
+        let with = |l_c: f64, m_a: f64| {
+            HybridPendulum::new(
+                l_c,
+                0.1,
+                forcing(),
+                Interface::paper(m_a, 25.0, 12.5, 10.0, 3.0).unwrap(),
+            )
+        };
+        // |tr J| ≈ 1182.5 / Ma at the paper's gains: 5.9e11 in, 1.2e13 out.
+        assert!(with(0.6, 2e-9).is_ok());
+        for (l_c, m_a) in [(0.6, 1e-10), (0.6, 1.2e-149), (1e-4, 0.5)] {
+            let e = with(l_c, m_a).unwrap_err().to_string();
+            assert!(e.contains("tr J") && e.contains("m_a = 0"), "{e}");
+            assert!(!e.contains('\n') && e.len() < 400, "{e}");
+        }
+        // A massless actuator is the lower-order interface, and accepted.
+        assert_eq!(with(0.6, 0.0).unwrap().dim(), 4);
     }
 
     #[test]

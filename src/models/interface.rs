@@ -160,7 +160,14 @@ impl std::fmt::Display for Polynomial {
                 f.write_str("-")?;
             }
             first = false;
+            // Rust's `{}` writes 1e-149 as 150 digits; switch to exponent form
+            // outside the range where plain digits read well.
             let mag = a.abs();
+            let mag = if mag == 0.0 || (1e-4..1e9).contains(&mag) {
+                format!("{mag}")
+            } else {
+                format!("{mag:e}")
+            };
             match i {
                 0 => write!(f, "{mag}")?,
                 1 => write!(f, "{mag} s")?,
