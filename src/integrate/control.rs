@@ -295,24 +295,31 @@ pub fn initial_step(
 ) -> f64 {
     let n = y0.len();
     let scale = |i: usize| tol.atol + tol.rtol * y0[i].abs();
-    // Scaled by the largest entry before squaring: a very stiff system (an
-    // actuator pole at −1e80, say) has |f| so large that the plain sum of
-    // squares overflows, and `(0.01 / ∞)^(1/(p+1))` would return h = 0.
+    // A very stiff system (an actuator pole at −1e80, say) has |f| so large
+    // that the sum of squares overflows, and `(0.01 / ∞)^(1/(p+1))` would
+    // return h = 0; then the sum is redone scaled by the largest entry. (Only
+    // then: the plain sum keeps every ordinary run bit-identical.)
     let rms = |v: &[f64]| -> f64 {
+        let scaled = |i: usize, x: f64, by: f64| x / scale(i) / by;
+        let sum_of_squares = |by: f64| -> f64 {
+            v.iter()
+                .enumerate()
+                .map(|(i, &x)| scaled(i, x, by).powi(2))
+                .sum()
+        };
+        let plain = sum_of_squares(1.0);
+        if plain.is_finite() {
+            return (plain / n as f64).sqrt();
+        }
         let big = v
             .iter()
             .enumerate()
-            .map(|(i, x)| (x / scale(i)).abs())
+            .map(|(i, &x)| scaled(i, x, 1.0).abs())
             .fold(0.0, f64::max);
         if big == 0.0 || !big.is_finite() {
             return big;
         }
-        let sum: f64 = v
-            .iter()
-            .enumerate()
-            .map(|(i, x)| (x / scale(i) / big).powi(2))
-            .sum();
-        big * (sum / n as f64).sqrt()
+        big * (sum_of_squares(big) / n as f64).sqrt()
     };
     let d0 = rms(y0);
     let d1 = rms(f0);
