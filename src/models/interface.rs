@@ -395,6 +395,13 @@ impl Interface {
 mod tests {
     use super::*;
 
+    #[test]
+    fn polynomials_print_extreme_coefficients_in_exponent_form() {
+        // Ascending coefficients: 37.5 + 212.5 s − 3e9 s² + 1.2e-149 s³.
+        let p = Polynomial::new(vec![37.5, 212.5, -3e9, 1.2e-149]);
+        assert_eq!(p.to_string(), "1.2e-149 s^3 - 3e9 s^2 + 212.5 s + 37.5");
+    }
+
     fn paper() -> Interface {
         Interface::paper(0.5, 25.0, 12.5, 10.0, 3.0).unwrap()
     }
