@@ -45,6 +45,20 @@ pub enum IntegrationError {
         /// Upper bound on a stable step ([`crate::integrate::Stepper::stable_step_bound`]).
         step_bound: f64,
     },
+    /// The pace so far projects far more steps than the budget (stopped early).
+    #[error("stopped at tau = {tau} after {taken} steps: at this pace reaching tau = {target} takes about {projected:.1e} steps, over ten times the budget of {max_steps}; shorten the run or use gentler parameters")]
+    PaceBeyondBudget {
+        /// Time reached.
+        tau: f64,
+        /// Time that was to be reached.
+        target: f64,
+        /// Steps taken so far.
+        taken: u64,
+        /// Linear extrapolation of the steps to `target`.
+        projected: f64,
+        /// The step budget.
+        max_steps: u64,
+    },
     /// The state (or a stage) became NaN or infinite.
     #[error("non-finite state at tau = {tau} (state {state:?})")]
     NonFiniteState {

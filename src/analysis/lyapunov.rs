@@ -30,7 +30,9 @@
 //! for the Lyapunov dimension (`j = 2`).
 
 use crate::error::{Error, IntegrationError, Result};
-use crate::integrate::{make_stepper, Solver, StepStats, Stepper, StepperOptions, Tolerances};
+use crate::integrate::{
+    check_pace, make_stepper, Solver, StepStats, Stepper, StepperOptions, Tolerances,
+};
 use crate::linalg::qr_mgs_in_place;
 use crate::system::System;
 use serde::{Deserialize, Serialize};
@@ -466,7 +468,8 @@ fn discrete_qr<S: System>(
     let transient_intervals = (settings.transient / dt).ceil() as usize;
     let mut acc = Accumulator::new(m, settings);
     let total = transient_intervals + acc.total_intervals;
-    crate::integrate::ensure_reachable(stepper.as_ref(), t0 + total as f64 * dt)?;
+    let t_end = t0 + total as f64 * dt;
+    crate::integrate::ensure_reachable(stepper.as_ref(), t_end)?;
     let mut trace_integral = 0.0;
     for j in 1..=total {
         // Times as t0 + j·Δτ (not repeated addition) so the grid does not drift.
@@ -480,6 +483,8 @@ fn discrete_qr<S: System>(
             &mut scratch,
             &mut jac,
         )?;
+        let max_steps = stepper.max_steps();
+        check_pace(max_steps - budget, max_steps, t0, target, t_end)?;
         q.copy_from_slice(stepper.tangent());
         if !qr_mgs_in_place(n, k, &mut q, &mut r) {
             return Err(degenerate(target));
@@ -704,7 +709,8 @@ fn continuous_qr<S: System>(
     let transient_intervals = (settings.transient / dt).ceil() as usize;
     let mut acc = Accumulator::new(m, settings);
     let total = transient_intervals + acc.total_intervals;
-    crate::integrate::ensure_reachable(stepper.as_ref(), t0 + total as f64 * dt)?;
+    let t_end = t0 + total as f64 * dt;
+    crate::integrate::ensure_reachable(stepper.as_ref(), t_end)?;
     let mut trace_integral = 0.0;
     let rho = n + n * k;
     for j in 1..=total {
@@ -719,6 +725,8 @@ fn continuous_qr<S: System>(
             &mut scratch,
             &mut jac,
         )?;
+        let max_steps = stepper.max_steps();
+        check_pace(max_steps - budget, max_steps, t0, target, t_end)?;
         z.copy_from_slice(stepper.state());
         // Project the frame back onto orthonormality; its R (≈ I) corrects ρ.
         if !qr_mgs_in_place(n, k, &mut z[n..rho], &mut r) {

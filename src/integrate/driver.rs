@@ -76,6 +76,7 @@ pub(crate) fn stats_since(now: StepStats, start: StepStats) -> StepStats {
 pub(crate) struct Budget {
     start: u64,
     max_steps: u64,
+    t_start: f64,
 }
 
 impl Budget {
@@ -88,13 +89,17 @@ impl Budget {
         Ok(Budget {
             start: steps(&stepper.stats()),
             max_steps: stepper.max_steps(),
+            t_start: stepper.t(),
         })
     }
 
     /// # Errors
-    /// [`IntegrationError::TooManySteps`] once the budget is spent.
+    /// [`IntegrationError::TooManySteps`] once the budget is spent;
+    /// [`IntegrationError::PaceBeyondBudget`] (see [`check_pace`]).
     pub(crate) fn check(&self, stepper: &dyn Stepper, target: f64) -> Result<(), IntegrationError> {
-        if steps(&stepper.stats()) - self.start >= self.max_steps {
+        let taken = steps(&stepper.stats()) - self.start;
+        check_pace(taken, self.max_steps, self.t_start, stepper.t(), target)?;
+        if taken >= self.max_steps {
             return Err(IntegrationError::TooManySteps {
                 tau: stepper.t(),
                 target,
@@ -104,6 +109,48 @@ impl Budget {
         }
         Ok(())
     }
+}
+
+/// Steps after which [`check_pace`] extrapolates: 0.1 % of the budget, and at
+/// least this many (so that a start-up transient does not count as the pace).
+/// At the default budget of 10⁸ that is 10⁵ steps; the paper's hybrid takes
+/// ≈ 36 per unit of τ with Rodas5P and ≈ 900 with DP5.
+const PACE_MIN_STEPS: u64 = 10_000;
+
+/// How many budgets a projected run may need before it is stopped early.
+const PACE_LIMIT: f64 = 10.0;
+
+/// Stop a run early whose pace so far, extrapolated linearly in τ, needs more
+/// than [`PACE_LIMIT`] times its budget: such a run would end in
+/// [`IntegrationError::TooManySteps`] anyway, after minutes instead of seconds
+/// (a forcing frequency of 10⁶ over τ = 10⁴, say). Checked once at least 0.1 %
+/// of the budget and [`PACE_MIN_STEPS`] steps are spent. A run stopped by it
+/// would have had to slow its step rate more than tenfold to finish.
+///
+/// # Errors
+/// [`IntegrationError::PaceBeyondBudget`].
+pub(crate) fn check_pace(
+    taken: u64,
+    max_steps: u64,
+    t_start: f64,
+    t_now: f64,
+    target: f64,
+) -> Result<(), IntegrationError> {
+    if taken < PACE_MIN_STEPS.max(max_steps / 1000) {
+        return Ok(());
+    }
+    let done = (t_now - t_start).abs();
+    let projected = taken as f64 * (target - t_start).abs() / done;
+    if projected > PACE_LIMIT * max_steps as f64 {
+        return Err(IntegrationError::PaceBeyondBudget {
+            tau: t_now,
+            target,
+            taken,
+            projected,
+            max_steps,
+        });
+    }
+    Ok(())
 }
 
 /// Refuse a span that the stepper's stability bound alone puts beyond its budget:
@@ -289,6 +336,7 @@ mod tests {
     use crate::integrate::explicit_rk::test_problems::{Cosine, Oscillator};
     use crate::integrate::explicit_rk::Dopri5;
     use crate::integrate::{StepperOptions, Tolerances};
+    use crate::system::System;
 
     fn options(tol: f64) -> StepperOptions {
         StepperOptions {
@@ -331,6 +379,56 @@ mod tests {
             }
             other => panic!("expected TooManySteps, got {other:?}"),
         }
+    }
+
+    /// `y' = cos(ω t)`: the step follows the forcing period, so the work grows like ω.
+    struct FastForcing(f64);
+
+    impl System for FastForcing {
+        fn dim(&self) -> usize {
+            1
+        }
+        fn rhs(&self, t: f64, _: &[f64], f: &mut [f64]) {
+            f[0] = (self.0 * t).cos();
+        }
+        fn jacobian(&self, _: f64, _: &[f64], j: &mut [f64]) {
+            j[0] = 0.0;
+        }
+        fn state_names(&self) -> Vec<String> {
+            vec!["y".into()]
+        }
+    }
+
+    #[test]
+    fn a_pace_far_beyond_the_budget_stops_the_run_early() {
+        let opts = StepperOptions {
+            max_steps: 100_000,
+            ..options(1e-9)
+        };
+        // ω = 1e5 over τ = 1e3: 1.6e7 forcing periods at ≈ 5.5 steps each, 8.8e7
+        // steps wanted against a budget of 1e5; stopped at 10⁴ steps.
+        let mut s = Dopri5::new(FastForcing(1e5), 0.0, &[0.0], &[], opts).unwrap();
+        match integrate_to(&mut s, 1e3) {
+            Err(IntegrationError::PaceBeyondBudget {
+                taken, projected, ..
+            }) => {
+                assert_eq!(taken, PACE_MIN_STEPS);
+                assert!(projected > 5e7 && projected < 2e8, "{projected:e}");
+            }
+            other => panic!("expected PaceBeyondBudget, got {other:?}"),
+        }
+        // A run needing a few budgets is not projected away: it spends the
+        // budget and fails as before (ω = 300 wants ≈ 4e5 steps to τ = 1e3).
+        let mut s = Dopri5::new(FastForcing(300.0), 0.0, &[0.0], &[], opts).unwrap();
+        let err = integrate_to(&mut s, 1e3).unwrap_err();
+        assert!(
+            matches!(err, IntegrationError::TooManySteps { .. }),
+            "{err}"
+        );
+        // One that fits finishes, and exactly: y = sin(ω t)/ω.
+        let mut s = Dopri5::new(FastForcing(10.0), 0.0, &[0.0], &[], opts).unwrap();
+        integrate_to(&mut s, 100.0).unwrap();
+        assert!((s.state()[0] - (1000f64).sin() / 10.0).abs() < 1e-7);
     }
 
     #[test]

@@ -32,6 +32,7 @@ use crate::error::IntegrationError;
 use crate::system::System;
 use serde::{Deserialize, Serialize};
 
+pub(crate) use driver::check_pace;
 pub use driver::{
     ensure_reachable, integrate_to, sample_at, stroboscopic_times, uniform_times, Trajectory,
 };
