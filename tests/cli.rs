@@ -46,6 +46,7 @@ fn bad_inputs_get_one_line_errors_with_exit_code_2() {
         (vec!["simulate", "--l-c", "1.3"], "l_c"),
         (vec!["simulate", "--rtol", "-1e-6"], "rtol"),
         (vec!["simulate", "--mu-bar", "NaN"], "mu_bar"),
+        (vec!["simulate", "--k-d", "-1"], "k_d"),
         (
             vec!["simulate", "--m-a", "100", "--k-p", "0", "--k-i", "100"],
             "unstable interface",
@@ -150,24 +151,29 @@ fn simulate_json_has_columns_per_state_variable() {
 
 #[test]
 fn the_three_solvers_agree_through_the_cli() {
-    let run = |solver: &str| {
-        let o = hybridsim(&[
-            "simulate", "--system", "hybrid", "--mu-bar", "0.7", "--t-end", "30", "--dt-out", "10",
-            "--solver", solver, "--rtol", "1e-10", "--atol", "1e-10",
-        ]);
-        assert!(o.status.success(), "{}", stderr(&o));
-        parse_csv(&String::from_utf8(o.stdout).unwrap()).1
-    };
-    let stiff = run("stiff");
-    for other in ["dp5", "exp", "exprk4"] {
-        let a = run(other);
-        assert_eq!(a.len(), stiff.len());
-        for (ra, rb) in a.iter().zip(&stiff) {
-            for (x, y) in ra.iter().zip(rb) {
-                assert!(
-                    (x - y).abs() < 1e-6 * (1.0 + y.abs()),
-                    "{other}: {ra:?} vs {rb:?}"
-                );
+    // The paper's PI interface, and PID (`--k-d`, deg Dc = 3) beyond it.
+    for extra in [&[][..], &["--k-d", "0.2"][..]] {
+        let run = |solver: &str| {
+            let mut args = vec![
+                "simulate", "--system", "hybrid", "--mu-bar", "0.7", "--t-end", "30", "--dt-out",
+                "10", "--solver", solver, "--rtol", "1e-10", "--atol", "1e-10",
+            ];
+            args.extend_from_slice(extra);
+            let o = hybridsim(&args);
+            assert!(o.status.success(), "{}", stderr(&o));
+            parse_csv(&String::from_utf8(o.stdout).unwrap()).1
+        };
+        let stiff = run("stiff");
+        for other in ["dp5", "exp", "exprk4"] {
+            let a = run(other);
+            assert_eq!(a.len(), stiff.len());
+            for (ra, rb) in a.iter().zip(&stiff) {
+                for (x, y) in ra.iter().zip(rb) {
+                    assert!(
+                        (x - y).abs() < 1e-6 * (1.0 + y.abs()),
+                        "{other} {extra:?}: {ra:?} vs {rb:?}"
+                    );
+                }
             }
         }
     }

@@ -191,8 +191,8 @@ fn config(cases: u32) -> ProptestConfig {
     config
 }
 
-const FLAGS: [&str; 9] = [
-    "mu-bar", "omega", "gamma", "l-c", "m-a", "gamma-a", "k-a", "k-p", "k-i",
+const FLAGS: [&str; 10] = [
+    "mu-bar", "omega", "gamma", "l-c", "m-a", "gamma-a", "k-a", "k-p", "k-i", "k-d",
 ];
 
 proptest! {
@@ -200,10 +200,10 @@ proptest! {
 
     /// `validate` and the model constructors never panic; errors are one line.
     #[test]
-    fn validate_never_panics_and_errors_are_one_line(v in prop::collection::vec(any_value(), 9)) {
+    fn validate_never_panics_and_errors_are_one_line(v in prop::collection::vec(any_value(), 10)) {
         let p = Parameters {
             mu_bar: v[0], omega: v[1], gamma: v[2], l_c: v[3], m_a: v[4],
-            gamma_a: v[5], k_a: v[6], k_p: v[7], k_i: v[8],
+            gamma_a: v[5], k_a: v[6], k_p: v[7], k_i: v[8], k_d: v[9],
         };
         match p.validate() {
             Ok(()) => {

@@ -16,7 +16,7 @@ pub struct UsageError(pub String);
 /// Model parameters, named after the paper's symbols. Flags override `--config`.
 #[derive(Debug, Clone, Args)]
 pub struct ModelArgs {
-    /// TOML file with parameter values (keys: mu_bar, omega, gamma, l_c, m_a, gamma_a, k_a, k_p, k_i).
+    /// TOML file with parameter values (keys: mu_bar, omega, gamma, l_c, m_a, gamma_a, k_a, k_p, k_i, k_d).
     #[arg(long, value_name = "FILE")]
     pub config: Option<PathBuf>,
     /// Forcing amplitude μ̄ [default: 1.2].
@@ -46,6 +46,9 @@ pub struct ModelArgs {
     /// Integral gain Ki ≥ 0 [default: 3].
     #[arg(long, allow_hyphen_values = true)]
     pub k_i: Option<f64>,
+    /// Derivative gain Kd ≥ 0: PID control, beyond the paper's PI [default: 0].
+    #[arg(long, allow_hyphen_values = true)]
+    pub k_d: Option<f64>,
 }
 
 impl ModelArgs {
@@ -74,6 +77,7 @@ impl ModelArgs {
             ("k_a", self.k_a),
             ("k_p", self.k_p),
             ("k_i", self.k_i),
+            ("k_d", self.k_d),
         ];
         for (name, v) in flags {
             if let Some(v) = v {

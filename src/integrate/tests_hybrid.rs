@@ -251,7 +251,7 @@ fn exponential_error_at_actuator_mass(m_a: f64) -> f64 {
 
 #[test]
 fn fast_interface_edge_of_the_envelope() {
-    // Ma = 2e-9 puts |tr J| at 5.9e11, just inside `MAX_STIFFNESS`. The
+    // Ma = 2e-9 puts ‖L‖∞ at 8.1e11, just inside `MAX_STIFFNESS`. The
     // exponential method treats gravity explicitly, and its coupling into the
     // interface row grows like 1/Ma; inside the envelope its error must stay
     // at the level of the paper's Ma = 0.5. Measured 6.9e-6 (Ma = 0.5) and
@@ -262,11 +262,11 @@ fn fast_interface_edge_of_the_envelope() {
     }
     .hybrid()
     .unwrap();
-    let trace = fast.jacobian_trace().abs();
+    let norm = fast.linear_part_norm();
     assert!(
-        trace > 0.5 * crate::models::hybrid::MAX_STIFFNESS
-            && trace <= crate::models::hybrid::MAX_STIFFNESS,
-        "{trace:e}"
+        norm > 0.5 * crate::models::hybrid::MAX_STIFFNESS
+            && norm <= crate::models::hybrid::MAX_STIFFNESS,
+        "{norm:e}"
     );
     let paper = exponential_error_at_actuator_mass(0.5);
     let edge = exponential_error_at_actuator_mass(2e-9);

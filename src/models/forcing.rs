@@ -24,6 +24,12 @@ impl Forcing {
         -self.mu_bar * self.omega * (self.omega * tau).sin()
     }
 
+    /// `d²μ/dτ² = −μ̄ Ω² cos(Ω τ)`.
+    #[inline]
+    pub fn mu_ddot(&self, tau: f64) -> f64 {
+        -self.mu_bar * self.omega * self.omega * (self.omega * tau).cos()
+    }
+
     /// Forcing period `T = 2π/Ω`.
     pub fn period(&self) -> f64 {
         std::f64::consts::TAU / self.omega

@@ -4,16 +4,19 @@ use super::{Forcing, Interface};
 use crate::error::{Error, Result};
 use crate::system::System;
 
-/// Largest `|tr J|` accepted, the stiffness of the hybrid's fastest mode (the
-/// trace is state-independent and, all modes decaying, bounds the fastest rate).
+/// Largest `‖L‖∞` accepted: the row-sum norm of the hybrid's linear part
+/// ([`System::linear_part`], the state-independent Jacobian without gravity).
 ///
-/// Why a bound: the explicit exponential method treats gravity explicitly, and
-/// its coupling into the fast interface row grows like `1/Ma`; its error at
-/// tol 1e-7 on τ ≤ 3 stays at ≈ 1.6·10⁻⁵ up to `|tr J| ≈ 1.2·10¹²` (Ma = 1e-9)
-/// (test `fast_interface_edge_of_the_envelope`) and was measured tenfold
-/// larger at 4·10¹² (Ma = 3e-10).
-/// Rodas5P goes further, but nothing physical does: the paper's actuator has
-/// `|tr J| ≈ 2366`, and a thousand-million-fold faster one is massless (`Ma = 0`).
+/// It bounds both the stiffness, `ρ(L) ≤ ‖L‖∞`, and the rounding error of the
+/// right-hand side, `ε ‖L‖∞ |x|`. (The trace would miss the second: with PID
+/// and a tiny `Lc`, entries ∝ 1/Lc³ cancel in the trace and in the modes but
+/// not in floating point.) Why a bound: the explicit exponential method treats
+/// gravity explicitly, and its coupling into the fast interface row grows
+/// like `1/Ma`; its error at tol 1e-7 on τ ≤ 3 stays at ≈ 1.6·10⁻⁵ up to
+/// Ma = 1e-9 (`‖L‖∞ ≈ 1.6·10¹²`; test `fast_interface_edge_of_the_envelope`)
+/// and was measured tenfold larger at Ma = 3e-10. Rodas5P goes further, but
+/// nothing physical does: the paper's `‖L‖∞` is 3234, and an actuator a
+/// thousand million times faster is massless (`Ma = 0`).
 pub const MAX_STIFFNESS: f64 = 1e12;
 
 /// The split rod of Fig. 5 joined by an interface `Dc(s) θc = Dp(s) θp`.
@@ -27,13 +30,20 @@ pub const MAX_STIFFNESS: f64 = 1e12;
 /// (the paper's `(θc, θc', θp, θp', θp'')`, `m = 3`). The two highest derivatives
 /// `u = (θc'', θp^(m))` solve the 2×2 system `M u = R(τ, x)`,
 ///
-/// `M = [[A, B·[m = 2]], [−c₂, p_m]]`, `A = Lc³/3`, `B = Lp³/3 + Lc Lp`,
+/// `M = [[A, B·[m = 2]], [c₃γ/A − c₂, p_m + [m = 3] c₃B/A]]`, `A = Lc³/3`, `B = Lp³/3 + Lc Lp`,
 ///
 /// where `R` is linear in `x` except for the gravity sines and the forcing.
 /// (For `m ≥ 3`, `θp''` is a state and Eq. 24 gives `θc''` directly, as in SPEC §2;
 /// for `m = 2`, `θp''` is the second unknown.) Precomputing `M⁻¹` makes
-/// `u = K x + s (μ(τ) − (Lc²/2) sin θc − (Lp Lc + Lp²/2) sin θp)` with a constant
-/// `2 × n` matrix `K` and vector `s`.
+/// `u = K x + s q + r q̇ e₂` with the moment `q = μ(τ) − (Lc²/2) sin θc − (Lp Lc + Lp²/2) sin θp`,
+/// a constant `2 × n` matrix `K` and vector `s`.
+///
+/// **`deg Dc = 3`** (a PID controller with the spring–mass–damper) puts `θc'''`
+/// into Eq. 25. It is not a state: differentiating Eq. 24 gives
+/// `A θc''' = q̇ − γ θc'' − B θp'''`, `q̇ = μ'(τ) − (Lc²/2) cos θc θc' − (Lp Lc + Lp²/2) cos θp θp'`,
+/// which folds `c₃θc'''` into the second row of `M` (the terms above) and adds
+/// `(c₃/A) q̇` (and, for `m ≥ 4`, `−(c₃B/A) θp'''`) to `R`; hence `r = c₃/det M`.
+/// For `deg Dc ≤ 2`, `r = 0` and nothing of this is evaluated.
 #[derive(Debug, Clone, PartialEq)]
 pub struct HybridPendulum {
     /// Length fraction of the computational (top) piece, `Lc ∈ (0, 1)`; `Lp = 1 − Lc`.
@@ -52,6 +62,8 @@ pub struct HybridPendulum {
     k: Vec<f64>,
     /// `M⁻¹ e₁`: how the scalar moment balance of Eq. 24 enters θc'' and θp^(m).
     s: [f64; 2],
+    /// Coefficient of `q̇` in θp^(m) (`c₃ / det M`; 0 unless `deg Dc = 3`).
+    r: f64,
 }
 
 impl HybridPendulum {
@@ -59,7 +71,7 @@ impl HybridPendulum {
     ///
     /// # Errors
     /// [`Error::InvalidParameter`] for `Lc ∉ (0, 1)`, negative or non-finite `γ`,
-    /// a singular highest-derivative system, or `|tr J|` above [`MAX_STIFFNESS`].
+    /// a singular highest-derivative system, or `‖L‖∞` above [`MAX_STIFFNESS`].
     pub fn new(l_c: f64, gamma: f64, forcing: Forcing, interface: Interface) -> Result<Self> {
         if !(l_c > 0.0 && l_c < 1.0) {
             return Err(Error::invalid(
@@ -79,8 +91,11 @@ impl HybridPendulum {
         let c = |i| interface.d_c.coefficient(i);
         let p = |i| interface.d_p.coefficient(i);
         let p_m = p(m);
-        let m11 = if m == 2 { b } else { 0.0 };
-        let det = a * p_m + m11 * c(2);
+        let c3 = c(3);
+        let m01 = if m == 2 { b } else { 0.0 };
+        let m10 = c3 * gamma / a - c(2);
+        let m11 = p_m + if m == 3 { c3 * b / a } else { 0.0 };
+        let det = a * m11 - m01 * m10;
         if !(det.abs() > 1e-300) || !det.is_finite() {
             return Err(Error::invalid(
                 "interface",
@@ -88,8 +103,8 @@ impl HybridPendulum {
                 "a non-singular highest-derivative system",
             ));
         }
-        // M⁻¹ = (1/det) [[p_m, −m11], [c₂, A]].
-        let minv = [[p_m / det, -m11 / det], [c(2) / det, a / det]];
+        // M⁻¹ = (1/det) [[M₁₁, −M₀₁], [−M₁₀, A]].
+        let minv = [[m11 / det, -m01 / det], [-m10 / det, a / det]];
         // L: rows of R that are linear in x.
         let mut l0 = vec![0.0; n];
         l0[1] = -gamma;
@@ -101,6 +116,9 @@ impl HybridPendulum {
         l1[1] = c(1);
         for i in 0..m {
             l1[2 + i] = -p(i);
+        }
+        if c3 != 0.0 && m >= 4 {
+            l1[5] -= c3 * b / a;
         }
         let mut k = vec![0.0; 2 * n];
         for j in 0..n {
@@ -117,18 +135,32 @@ impl HybridPendulum {
             g_p: l_p * l_c + l_p * l_p / 2.0,
             k,
             s: [minv[0][0], minv[1][0]],
+            r: c3 / det,
         };
-        let trace = hybrid.jacobian_trace();
-        if !(trace.abs() <= MAX_STIFFNESS) {
+        let norm = hybrid.linear_part_norm();
+        if !(norm <= MAX_STIFFNESS) {
             return Err(Error::invalid(
                 "interface",
-                format!("{trace:.3e} for tr J (Dp(s) = {})", hybrid.interface.d_p),
-                "|tr J| <= 1e12, the stiffness hybridsim's solvers are verified to; \
+                format!("{norm:.3e} for ‖L‖∞ (Dp(s) = {})", hybrid.interface.d_p),
+                "‖L‖∞ <= 1e12, the stiffness hybridsim's solvers are verified to; \
                  an actuator this much faster than the pendulum (small m_a or l_c, \
                  large gains) is better modelled as massless, m_a = 0",
             ));
         }
         Ok(hybrid)
+    }
+
+    /// `‖L‖∞`, the largest absolute row sum of [`System::linear_part`]
+    /// (the shift rows contribute 1; the two rows of `K` the rest).
+    pub fn linear_part_norm(&self) -> f64 {
+        let n = self.n;
+        let row = |r: usize| {
+            self.k[r * n..(r + 1) * n]
+                .iter()
+                .map(|x| x.abs())
+                .sum::<f64>()
+        };
+        row(0).max(row(1)).max(1.0)
     }
 
     /// `Lp = 1 − Lc`.
@@ -160,6 +192,13 @@ impl HybridPendulum {
     fn moment(&self, tau: f64, x: &[f64]) -> f64 {
         self.forcing.mu(tau) - self.g_c * x[0].sin() - self.g_p * x[2].sin()
     }
+
+    /// Its rate along the flow, `q̇ = μ'(τ) − g_c cos θc θc' − g_p cos θp θp'`
+    /// (needed only when `deg Dc = 3`, where `m ≥ 3` makes `x[3] = θp'`).
+    #[inline]
+    fn moment_rate(&self, tau: f64, x: &[f64]) -> f64 {
+        self.forcing.mu_dot(tau) - self.g_c * x[0].cos() * x[1] - self.g_p * x[2].cos() * x[3]
+    }
 }
 
 impl System for HybridPendulum {
@@ -180,6 +219,9 @@ impl System for HybridPendulum {
         }
         dxdt[0] = x[1];
         dxdt[1] = u0;
+        if self.r != 0.0 {
+            u1 += self.r * self.moment_rate(tau, x);
+        }
         dxdt[2..n - 1].copy_from_slice(&x[3..n]);
         dxdt[n - 1] = u1;
     }
@@ -201,6 +243,15 @@ impl System for HybridPendulum {
             dst[0] -= self.s[r] * cc;
             dst[2] -= self.s[r] * cp;
         }
+        if self.r != 0.0 {
+            // ∂(r q̇)/∂x, q̇ = μ' − g_c cos θc θc' − g_p cos θp θp'.
+            let (sc, sp) = (self.g_c * x[0].sin(), self.g_p * x[2].sin());
+            let row = &mut jac[(n - 1) * n..];
+            row[0] += self.r * sc * x[1];
+            row[1] -= self.r * cc;
+            row[2] += self.r * sp * x[3];
+            row[3] -= self.r * cp;
+        }
     }
 
     fn time_derivative(&self, tau: f64, _x: &[f64], dfdt: &mut [f64]) {
@@ -209,6 +260,9 @@ impl System for HybridPendulum {
         let mu_dot = self.forcing.mu_dot(tau);
         dfdt[1] = self.s[0] * mu_dot;
         dfdt[n - 1] = self.s[1] * mu_dot;
+        if self.r != 0.0 {
+            dfdt[n - 1] += self.r * self.forcing.mu_ddot(tau);
+        }
     }
 
     fn jacobian_directional(&self, _tau: f64, x: &[f64], v: &[f64], dj: &mut [f64]) {
@@ -218,6 +272,16 @@ impl System for HybridPendulum {
         for (r, row) in [(0usize, 1usize), (1, n - 1)] {
             dj[row * n] = self.s[r] * sc;
             dj[row * n + 2] = self.s[r] * sp;
+        }
+        if self.r != 0.0 {
+            let (gc, gp) = (self.r * self.g_c, self.r * self.g_p);
+            let (sin_c, cos_c) = x[0].sin_cos();
+            let (sin_p, cos_p) = x[2].sin_cos();
+            let row = &mut dj[(n - 1) * n..];
+            row[0] += gc * (cos_c * x[1] * v[0] + sin_c * v[1]);
+            row[1] += gc * sin_c * v[0];
+            row[2] += gp * (cos_p * x[3] * v[2] + sin_p * v[3]);
+            row[3] += gp * sin_p * v[2];
         }
     }
 
@@ -292,6 +356,94 @@ mod tests {
         .unwrap()
     }
 
+    /// PID (`Kd`) with the paper's spring–mass–damper: `deg Dc = 3`.
+    fn pid(k_d: f64) -> HybridPendulum {
+        let interface = Interface::new(
+            Controller::Pid {
+                k_p: 10.0,
+                k_i: 3.0,
+                k_d,
+            },
+            Actuator::SpringMassDamper {
+                m_a: 0.5,
+                gamma_a: 25.0,
+                k_a: 12.5,
+            },
+        )
+        .unwrap();
+        HybridPendulum::new(0.6, 0.1, forcing(), interface).unwrap()
+    }
+
+    #[test]
+    fn pid_with_the_spring_mass_damper_has_consistent_derivatives() {
+        let h = pid(0.2);
+        assert_eq!((h.interface.d_c.degree(), h.dim()), (3, 5));
+        let v = [0.3, -0.7, 1.1, 0.2, -0.4];
+        for (tau, x) in [
+            (0.0, [0.1, 0.2, 0.3, 0.4, 0.5]),
+            (3.7, [2.0, -1.0, -2.5, 0.7, 9.0]),
+        ] {
+            assert!(checks::jacobian_fd_error(&h, tau, &x) < 1e-7);
+            assert!(checks::constant_trace_error(&h, tau, &x) < 1e-9);
+            assert!(checks::second_derivative_fd_error(&h, tau, &x, &v) < 1e-6);
+        }
+    }
+
+    #[test]
+    fn pid_flow_satisfies_eqs_24_and_25_with_the_third_derivative() {
+        // Along the flow, θc''' = dθc''/dτ = J₁· f + ∂f₁/∂τ exactly (the
+        // Jacobian is checked against finite differences above). Eq. 24 must
+        // hold for θc'', and Eq. 25, Σ_{i≤3} c_i θc^(i) = Σ_{i≤3} p_i θp^(i),
+        // with that θc'''; dropping the c₃ term breaks it by c₃ θc''' = O(1).
+        let h = pid(0.2);
+        let (c, p) = (&h.interface.d_c, &h.interface.d_p);
+        let (a, b) = (0.6f64.powi(3) / 3.0, 0.4f64.powi(3) / 3.0 + 0.6 * 0.4);
+        for (tau, x) in [
+            (0.4, [0.3, -0.8, 1.9, 0.4, -2.2]),
+            (5.0, [-2.0, 1.5, -1.0, 2.5, 7.0]),
+        ] {
+            let (mut f, mut jac, mut ft) = ([0.0; 5], [0.0; 25], [0.0; 5]);
+            h.rhs(tau, &x, &mut f);
+            h.jacobian(tau, &x, &mut jac);
+            h.time_derivative(tau, &x, &mut ft);
+            let theta_c_ddd: f64 = (0..5).map(|j| jac[5 + j] * f[j]).sum::<f64>() + ft[1];
+            let eq24 =
+                a * f[1] + b * x[4] + 0.1 * x[1] + 0.18 * x[0].sin() + (0.24 + 0.08) * x[2].sin()
+                    - 1.2 * tau.cos();
+            assert!(eq24.abs() < 1e-12, "Eq. 24 residual {eq24}");
+            let theta_c = [x[0], x[1], f[1], theta_c_ddd];
+            let theta_p = [x[2], x[3], x[4], f[4]];
+            let terms: Vec<f64> = (0..4)
+                .flat_map(|i| {
+                    [
+                        c.coefficient(i) * theta_c[i],
+                        -p.coefficient(i) * theta_p[i],
+                    ]
+                })
+                .collect();
+            let residual: f64 = terms.iter().sum();
+            let scale: f64 = terms.iter().map(|t| t.abs()).sum();
+            assert!(
+                residual.abs() < 1e-12 * scale,
+                "Eq. 25 residual {residual} of {scale}"
+            );
+            assert!((c.coefficient(3) * theta_c_ddd).abs() > 1e-3 * scale);
+        }
+    }
+
+    #[test]
+    fn pid_tends_to_pi_as_the_derivative_gain_vanishes() {
+        let (pi, pid) = (paper(), pid(1e-10));
+        let x = [0.3, -0.8, 1.9, 0.4, -2.2];
+        let (mut a, mut b) = ([0.0; 5], [0.0; 5]);
+        pi.rhs(1.3, &x, &mut a);
+        pid.rhs(1.3, &x, &mut b);
+        for (u, v) in a.iter().zip(&b) {
+            assert!((u - v).abs() < 1e-7 * (1.0 + u.abs()), "{a:?} vs {b:?}");
+        }
+        assert!(a != b, "Kd = 1e-10 must still change the model");
+    }
+
     #[test]
     fn interfaces_beyond_the_stiffness_envelope_are_a_clear_error() {
         let with = |l_c: f64, m_a: f64| {
@@ -302,13 +454,35 @@ mod tests {
                 Interface::paper(m_a, 25.0, 12.5, 10.0, 3.0).unwrap(),
             )
         };
-        // |tr J| ≈ 1182.5 / Ma at the paper's gains: 5.9e11 in, 1.2e13 out.
+        // ‖L‖∞ ≈ 1617 / Ma at the paper's gains: 8.1e11 in, 1.6e13 out.
         assert!(with(0.6, 2e-9).is_ok());
         for (l_c, m_a) in [(0.6, 1e-10), (0.6, 1.2e-149), (1e-4, 0.5)] {
             let e = with(l_c, m_a).unwrap_err().to_string();
-            assert!(e.contains("tr J") && e.contains("m_a = 0"), "{e}");
+            assert!(e.contains("‖L‖∞") && e.contains("m_a = 0"), "{e}");
             assert!(!e.contains('\n') && e.len() < 400, "{e}");
         }
+        assert!((paper().linear_part_norm() - 3234.0).abs() < 1.0);
+        // PID with a tiny computational piece: modes near −50 (a trace of
+        // −50.8), but entries ∝ 1/Lc³ ≈ 1e15 that only cancel in exact arithmetic.
+        let tiny = HybridPendulum::new(
+            1e-5,
+            0.1,
+            forcing(),
+            Interface::new(
+                Controller::Pid {
+                    k_p: 10.0,
+                    k_i: 3.0,
+                    k_d: 0.2,
+                },
+                Actuator::SpringMassDamper {
+                    m_a: 0.5,
+                    gamma_a: 25.0,
+                    k_a: 12.5,
+                },
+            )
+            .unwrap(),
+        );
+        assert!(tiny.unwrap_err().to_string().contains("‖L‖∞"));
         // A massless actuator is the lower-order interface, and accepted.
         assert_eq!(with(0.6, 0.0).unwrap().dim(), 4);
     }

@@ -294,7 +294,7 @@ impl Interface {
     ///
     /// # Errors
     /// [`Error::InvalidParameter`] for non-finite coefficients or a loop the
-    /// hybrid model cannot realise (`deg Dc > 2`, `deg Dp < 2`, `deg Dc > deg Dp`);
+    /// hybrid model cannot realise (`deg Dc > 3`, `deg Dp < 2`, `deg Dc > deg Dp`);
     /// [`Error::UnstableInterface`] when `Dp` is not Hurwitz.
     pub fn new(controller: Controller, actuator: Actuator) -> Result<Self> {
         let c = controller.transfer_function();
@@ -315,11 +315,11 @@ impl Interface {
         }
         let d_c = c.num.mul(&g.num);
         let d_p = c.den.mul(&g.den).add(&d_c);
-        if d_c.degree() > 2 {
+        if d_c.degree() > 3 {
             return Err(Error::invalid(
                 "interface",
                 format!("Dc(s) = {d_c}"),
-                "deg Dc <= 2: the interface may use θc, θc', θc'' only (e.g. PI or PID with a pure-spring actuator, PI with the spring–mass–damper)",
+                "deg Dc <= 3: the interface may use θc up to θc''' (e.g. PID with the spring–mass–damper)",
             ));
         }
         if d_p.degree() < 2 || d_p.degree() < d_c.degree() {

@@ -1,6 +1,6 @@
 //! The paper's parameter set, its defaults and its validation.
 
-use super::{Forcing, HybridPendulum, Interface, ReferencePendulum};
+use super::{Actuator, Controller, Forcing, HybridPendulum, Interface, ReferencePendulum};
 use crate::error::{Error, Result};
 use serde::{Deserialize, Serialize};
 
@@ -28,6 +28,15 @@ pub struct Parameters {
     pub k_p: f64,
     /// Integral gain `Ki` (Eq. 22g), ≥ 0.
     pub k_i: f64,
+    /// Derivative gain `Kd`, ≥ 0 (not in the paper, whose controller is PI,
+    /// `Kd = 0`): `C(s) = (Kd s² + Kp s + Ki)/s`. Omitted from serialized
+    /// output when 0, so PI runs write what they always did.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub k_d: f64,
+}
+
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
 }
 
 impl Default for Parameters {
@@ -42,6 +51,7 @@ impl Default for Parameters {
             k_a: 12.5,
             k_p: 10.0,
             k_i: 3.0,
+            k_d: 0.0,
         }
     }
 }
@@ -50,8 +60,8 @@ impl Default for Parameters {
 type RangeCheck = (&'static str, f64, fn(f64) -> bool, &'static str);
 
 /// Names of the parameters, as accepted in config files (and, with `-` for `_`, as flags).
-pub const PARAMETER_NAMES: [&str; 9] = [
-    "mu_bar", "omega", "gamma", "l_c", "m_a", "gamma_a", "k_a", "k_p", "k_i",
+pub const PARAMETER_NAMES: [&str; 10] = [
+    "mu_bar", "omega", "gamma", "l_c", "m_a", "gamma_a", "k_a", "k_p", "k_i", "k_d",
 ];
 
 impl Parameters {
@@ -61,7 +71,7 @@ impl Parameters {
     /// [`Error::InvalidParameter`] naming the first offending parameter and its
     /// valid range; [`Error::UnstableInterface`] when `Dp(s)` is not Hurwitz.
     pub fn validate(&self) -> Result<()> {
-        let checks: [RangeCheck; 9] = [
+        let checks: [RangeCheck; 10] = [
             (
                 "mu_bar",
                 self.mu_bar,
@@ -116,6 +126,12 @@ impl Parameters {
                 |v| (0.0..=1e6).contains(&v),
                 "a number in [0, 1e6]",
             ),
+            (
+                "k_d",
+                self.k_d,
+                |v| (0.0..=1e6).contains(&v),
+                "a number in [0, 1e6]",
+            ),
         ];
         for (name, value, ok, expected) in checks {
             if !value.is_finite() || !ok(value) {
@@ -133,12 +149,27 @@ impl Parameters {
         }
     }
 
-    /// The paper's interface (PI controller + spring–mass–damper actuator).
+    /// The paper's interface (PI controller + spring–mass–damper actuator),
+    /// or PID with the same actuator when `Kd > 0`.
     ///
     /// # Errors
-    /// As [`Interface::paper`].
+    /// As [`Interface::paper`] / [`Interface::new`].
     pub fn interface(&self) -> Result<Interface> {
-        Interface::paper(self.m_a, self.gamma_a, self.k_a, self.k_p, self.k_i)
+        if self.k_d == 0.0 {
+            return Interface::paper(self.m_a, self.gamma_a, self.k_a, self.k_p, self.k_i);
+        }
+        Interface::new(
+            Controller::Pid {
+                k_p: self.k_p,
+                k_i: self.k_i,
+                k_d: self.k_d,
+            },
+            Actuator::SpringMassDamper {
+                m_a: self.m_a,
+                gamma_a: self.gamma_a,
+                k_a: self.k_a,
+            },
+        )
     }
 
     /// The reference pendulum (Eq. 23).
@@ -177,6 +208,7 @@ impl Parameters {
             "k_a" => &mut self.k_a,
             "k_p" => &mut self.k_p,
             "k_i" => &mut self.k_i,
+            "k_d" => &mut self.k_d,
             _ => {
                 return Err(Error::invalid(
                     "parameter",

@@ -33,8 +33,8 @@ pub fn comparison_table(c: &Comparison) -> String {
     let mut out = String::new();
     let _ = writeln!(
         out,
-        "hybridsim compare: mu_bar = {}, Omega = {}, gamma = {}, Lc = {}, Ma = {}, gamma_a = {}, Ka = {}, Kp = {}, Ki = {}",
-        p.mu_bar, p.omega, p.gamma, p.l_c, p.m_a, p.gamma_a, p.k_a, p.k_p, p.k_i
+        "hybridsim compare: mu_bar = {}, Omega = {}, gamma = {}, Lc = {}, Ma = {}, gamma_a = {}, Ka = {}, Kp = {}, Ki = {}, Kd = {}",
+        p.mu_bar, p.omega, p.gamma, p.l_c, p.m_a, p.gamma_a, p.k_a, p.k_p, p.k_i, p.k_d
     );
     let _ = writeln!(
         out,

@@ -16,8 +16,8 @@ pub fn write_csv(sim: &Simulation, out: &mut dyn Write) -> io::Result<()> {
     let s = &sim.settings;
     writeln!(
         out,
-        "# hybridsim simulate: mu_bar={} omega={} gamma={} l_c={} m_a={} gamma_a={} k_a={} k_p={} k_i={}",
-        p.mu_bar, p.omega, p.gamma, p.l_c, p.m_a, p.gamma_a, p.k_a, p.k_p, p.k_i
+        "# hybridsim simulate: mu_bar={} omega={} gamma={} l_c={} m_a={} gamma_a={} k_a={} k_p={} k_i={} k_d={}",
+        p.mu_bar, p.omega, p.gamma, p.l_c, p.m_a, p.gamma_a, p.k_a, p.k_p, p.k_i, p.k_d
     )?;
     writeln!(
         out,
