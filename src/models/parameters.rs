@@ -71,6 +71,15 @@ impl Parameters {
     /// [`Error::InvalidParameter`] naming the first offending parameter and its
     /// valid range; [`Error::UnstableInterface`] when `Dp(s)` is not Hurwitz.
     pub fn validate(&self) -> Result<()> {
+        self.validate_ranges()?;
+        self.interface().map(|_| ())
+    }
+
+    /// Check every parameter's range only (not the interface loop).
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] naming the first offending parameter and its valid range.
+    pub fn validate_ranges(&self) -> Result<()> {
         let checks: [RangeCheck; 10] = [
             (
                 "mu_bar",
@@ -138,7 +147,7 @@ impl Parameters {
                 return Err(Error::invalid(name, value, expected));
             }
         }
-        self.interface().map(|_| ())
+        Ok(())
     }
 
     /// The forcing `μ̄ cos(Ωτ)`.
@@ -172,12 +181,12 @@ impl Parameters {
         )
     }
 
-    /// The reference pendulum (Eq. 23).
+    /// The reference pendulum (Eq. 23); it does not involve the interface.
     ///
     /// # Errors
-    /// As [`Parameters::validate`].
+    /// As [`Parameters::validate_ranges`].
     pub fn reference(&self) -> Result<ReferencePendulum> {
-        self.validate()?;
+        self.validate_ranges()?;
         Ok(ReferencePendulum {
             gamma: self.gamma,
             forcing: self.forcing(),

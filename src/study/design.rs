@@ -1,0 +1,278 @@
+//! A one-parameter design sweep: how well the hybrid reproduces the reference
+//! as one parameter (a controller gain, the actuator, the split, the forcing)
+//! varies, with everything else fixed. The question a test engineer asks
+//! before building a rig, asked over a range instead of at one point.
+//!
+//! Each point runs the cheap per-point analysis of the paper's λ1 sweeps
+//! ([`analyse_point`]: leading exponents, section, period detection) for both
+//! systems, and adds `err_λ1` (Eq. 31) and the interface error at Ω. The
+//! reference does not depend on the interface or the split, so for those
+//! parameters it is computed once.
+
+use super::compare::relative_error;
+use super::simulate::InitialState;
+use super::sweep::{analyse_point, par_map, PointResult, PointSettings};
+use crate::error::{Error, Result};
+use crate::models::interface::InterfaceError;
+use crate::models::parameters::PARAMETER_NAMES;
+use crate::models::Parameters;
+use serde::Serialize;
+
+/// Parameters the reference pendulum (Eq. 23) depends on.
+const REFERENCE_PARAMETERS: [&str; 3] = ["mu_bar", "omega", "gamma"];
+
+/// Most points a sweep accepts.
+pub const MAX_POINTS: usize = 10_000;
+
+/// One point of a design sweep.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct DesignPoint {
+    /// Value of the swept parameter.
+    pub value: f64,
+    /// Reference pendulum, or why it could not be analysed.
+    pub reference: std::result::Result<PointResult, String>,
+    /// Hybrid pendulum, or why it could not be built or analysed (an unstable
+    /// interface at this gain, say).
+    pub hybrid: std::result::Result<PointResult, String>,
+    /// `err_λ1 = |λ1 − λ̂1| / |λ1|` (Eq. 31), when both ran.
+    pub err_lambda1: Option<f64>,
+    /// Interface magnitude and phase error at the forcing frequency, when the loop is valid.
+    pub interface: Option<InterfaceError>,
+}
+
+/// A design sweep: the swept parameter, the base point and the results in order.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct DesignSweep {
+    /// Name of the swept parameter (one of `PARAMETER_NAMES`).
+    pub parameter: String,
+    /// The fixed parameters (the swept one at its base value).
+    pub base: Parameters,
+    /// How each point was analysed.
+    pub settings: PointSettings,
+    /// Initial state of both systems.
+    pub initial: InitialState,
+    /// One entry per value, in the order given.
+    pub points: Vec<DesignPoint>,
+}
+
+/// Sweep `parameter` over `values` from `base`, in parallel on the current
+/// rayon pool; results are in input order and do not depend on the thread
+/// count. `progress(done, total)` is called after each point.
+///
+/// # Errors
+/// [`Error::InvalidParameter`] for an unknown parameter, an empty or oversized
+/// grid, or a value out of its range ([`Parameters::validate_ranges`]: the
+/// grid is the user's input). An interface that is unstable or too stiff at
+/// some values is not an error: those points carry the reason.
+pub fn design_sweep(
+    base: &Parameters,
+    parameter: &str,
+    values: &[f64],
+    settings: &PointSettings,
+    initial: &InitialState,
+    progress: &(dyn Fn(usize, usize) + Sync),
+) -> Result<DesignSweep> {
+    if !PARAMETER_NAMES.contains(&parameter) {
+        // `set` words the error, with the nearest valid name.
+        let mut probe = *base;
+        probe.set(parameter, 0.0)?;
+    }
+    if values.is_empty() || values.len() > MAX_POINTS {
+        return Err(Error::invalid(
+            "values",
+            format!("{} values", values.len()),
+            format!("1 to {MAX_POINTS} values"),
+        ));
+    }
+    let points: Vec<Parameters> = values
+        .iter()
+        .map(|&v| {
+            let mut p = *base;
+            p.set(parameter, v)?;
+            p.validate_ranges().map(|()| p)
+        })
+        .collect::<Result<_>>()?;
+    let shared_reference = !REFERENCE_PARAMETERS.contains(&parameter);
+    let analyse_reference = |p: &Parameters| -> std::result::Result<PointResult, String> {
+        let system = p.reference().map_err(|e| e.to_string())?;
+        analyse_point(&system, &initial.reference(), settings).map_err(|e| e.to_string())
+    };
+    let reference_once = shared_reference.then(|| analyse_reference(&points[0]));
+    let results = par_map(
+        &points,
+        |p| {
+            let reference = match &reference_once {
+                Some(r) => r.clone(),
+                None => analyse_reference(p),
+            };
+            let hybrid = p
+                .hybrid()
+                .and_then(|h| {
+                    let y0 = initial.hybrid(&h)?;
+                    analyse_point(&h, &y0, settings)
+                })
+                .map_err(|e| e.to_string());
+            let err_lambda1 = match (&reference, &hybrid) {
+                (Ok(r), Ok(h)) => Some(relative_error(r.exponents[0], h.exponents[0])),
+                _ => None,
+            };
+            let interface = p.interface().ok().map(|i| i.error_at(p.omega));
+            (reference, hybrid, err_lambda1, interface)
+        },
+        progress,
+    );
+    Ok(DesignSweep {
+        parameter: parameter.to_string(),
+        base: *base,
+        settings: settings.clone(),
+        initial: initial.clone(),
+        points: values
+            .iter()
+            .zip(results)
+            .map(
+                |(&value, (reference, hybrid, err_lambda1, interface))| DesignPoint {
+                    value,
+                    reference,
+                    hybrid,
+                    err_lambda1,
+                    interface,
+                },
+            )
+            .collect(),
+    })
+}
+
+/// The grid `start, start + step, …` of `count` values from `start` to `end`
+/// inclusive (`count = 1`: `start` alone). Each value is `start + i (end − start)/(count − 1)`,
+/// not accumulated, and the last is `end` exactly.
+///
+/// # Errors
+/// [`Error::InvalidParameter`] for non-finite ends or a count of 0 or above [`MAX_POINTS`].
+pub fn linear_grid(start: f64, end: f64, count: usize) -> Result<Vec<f64>> {
+    if !(start.is_finite() && end.is_finite()) {
+        return Err(Error::invalid(
+            "values",
+            format!("{start}:{end}:{count}"),
+            "finite ends",
+        ));
+    }
+    if count == 0 || count > MAX_POINTS {
+        return Err(Error::invalid(
+            "values",
+            format!("{start}:{end}:{count}"),
+            format!("a count from 1 to {MAX_POINTS}"),
+        ));
+    }
+    if count == 1 {
+        return Ok(vec![start]);
+    }
+    let step = (end - start) / (count - 1) as f64;
+    Ok((0..count)
+        .map(|i| {
+            if i == count - 1 {
+                end
+            } else {
+                start + i as f64 * step
+            }
+        })
+        .collect())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn quick() -> PointSettings {
+        PointSettings {
+            transient: 100.0,
+            t_end: 600.0,
+            ..PointSettings::default()
+        }
+    }
+
+    #[test]
+    fn linear_grid_hits_both_ends_and_rejects_bad_counts() {
+        assert_eq!(
+            linear_grid(0.0, 1.0, 5).unwrap(),
+            [0.0, 0.25, 0.5, 0.75, 1.0]
+        );
+        assert_eq!(linear_grid(2.0, 7.0, 1).unwrap(), [2.0]);
+        assert_eq!(*linear_grid(0.0, 0.3, 7).unwrap().last().unwrap(), 0.3);
+        assert!(linear_grid(0.0, 1.0, 0).is_err());
+        assert!(linear_grid(0.0, f64::NAN, 3).is_err());
+    }
+
+    #[test]
+    fn derivative_gain_sweep_shares_the_reference_and_keeps_the_order() {
+        // μ̄ = 0.7 (periodic): Kd = 0 is the paper's PI, whose hybrid is
+        // periodic too; every point must match a direct analysis of itself.
+        let base = Parameters {
+            mu_bar: 0.7,
+            ..Parameters::default()
+        };
+        let initial = InitialState::default();
+        let values = [0.2, 0.0];
+        let s = design_sweep(&base, "k_d", &values, &quick(), &initial, &|_, _| {}).unwrap();
+        assert_eq!(s.points.len(), 2);
+        assert_eq!(s.points[0].reference, s.points[1].reference);
+        for (point, &k_d) in s.points.iter().zip(&values) {
+            assert_eq!(point.value, k_d);
+            let p = Parameters { k_d, ..base };
+            let h = p.hybrid().unwrap();
+            let direct = analyse_point(&h, &initial.hybrid(&h).unwrap(), &quick()).unwrap();
+            assert_eq!(point.hybrid.as_ref().unwrap(), &direct);
+            assert_eq!(point.hybrid.as_ref().unwrap().classification, "periodic");
+            assert!(point.err_lambda1.unwrap().is_finite());
+            assert_eq!(
+                point.interface,
+                Some(p.interface().unwrap().error_at(p.omega))
+            );
+        }
+        // Same numbers on one thread as on the default pool.
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .unwrap();
+        let one = pool
+            .install(|| design_sweep(&base, "k_d", &values, &quick(), &initial, &|_, _| {}))
+            .unwrap();
+        assert_eq!(one, s);
+    }
+
+    #[test]
+    fn unstable_points_are_recorded_and_bad_grids_rejected() {
+        // Ma = 100 with Kp = 0 makes Dp non-Hurwitz at Ki = 100 (README table).
+        let base = Parameters {
+            m_a: 100.0,
+            k_p: 0.0,
+            ..Parameters::default()
+        };
+        let s = design_sweep(
+            &base,
+            "k_i",
+            &[100.0],
+            &quick(),
+            &InitialState::default(),
+            &|_, _| {},
+        )
+        .unwrap();
+        let e = s.points[0].hybrid.as_ref().unwrap_err();
+        assert!(e.contains("unstable interface"), "{e}");
+        assert!(s.points[0].reference.is_ok() && s.points[0].err_lambda1.is_none());
+        let none = |name: &str, values: &[f64]| {
+            design_sweep(
+                &base,
+                name,
+                values,
+                &quick(),
+                &InitialState::default(),
+                &|_, _| {},
+            )
+            .unwrap_err()
+            .to_string()
+        };
+        assert!(none("kd", &[0.1]).contains("did you mean `k_d`"));
+        assert!(none("k_d", &[]).contains("values"));
+        assert!(none("k_d", &[-1.0]).contains("k_d"));
+    }
+}
