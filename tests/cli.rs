@@ -48,6 +48,23 @@ fn bad_inputs_get_one_line_errors_with_exit_code_2() {
         (vec!["simulate", "--mu-bar", "NaN"], "mu_bar"),
         (vec!["simulate", "--k-d", "-1"], "k_d"),
         (
+            vec!["sweep", "--param", "kd", "--values", "1"],
+            "did you mean `k_d`",
+        ),
+        (
+            vec!["sweep", "--param", "k_d", "--values", "0:1:0"],
+            "values",
+        ),
+        (
+            vec!["sweep", "--param", "k_d", "--values", "0,x"],
+            "--values",
+        ),
+        (vec!["sweep", "--param", "k_p", "--values", "-1,2"], "k_p"),
+        (
+            vec!["sweep", "--param", "k_p", "--values", "1", "--jobs", "0"],
+            "--jobs",
+        ),
+        (
             vec!["simulate", "--m-a", "100", "--k-p", "0", "--k-i", "100"],
             "unstable interface",
         ),
@@ -303,4 +320,54 @@ fn compare_finds_the_hybrid_chaotic_where_the_reference_is_periodic() {
     assert_eq!(v["reference"]["classification"], "periodic");
     assert_eq!(v["hybrid"]["classification"], "chaotic");
     assert_eq!(v["case"], "mixed");
+}
+
+#[test]
+fn sweep_writes_table_json_and_plots_independent_of_threads() {
+    let dir = tempfile::tempdir().unwrap();
+    let run = |jobs: &str, out: &std::path::Path| {
+        let o = hybridsim(&[
+            "sweep",
+            "--param",
+            "k-d",
+            "--values",
+            "0,0.2",
+            "--mu-bar",
+            "0.7",
+            "--t-end",
+            "600",
+            "--transient",
+            "100",
+            "--jobs",
+            jobs,
+            "--out",
+            out.to_str().unwrap(),
+        ]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        String::from_utf8(o.stdout).unwrap()
+    };
+    let (a, b) = (dir.path().join("a"), dir.path().join("b"));
+    let table = run("2", &a);
+    run("1", &b);
+    assert!(table.starts_with("         k_d"), "{table}");
+    let csv = std::fs::read_to_string(a.join("sweep.csv")).unwrap();
+    assert_eq!(csv, std::fs::read_to_string(b.join("sweep.csv")).unwrap());
+    let rows: Vec<&str> = csv.lines().filter(|l| !l.starts_with('#')).collect();
+    assert_eq!(rows.len(), 3, "{csv}");
+    assert!(rows[0].starts_with("value,reference_lambda1,"));
+    for row in &rows[1..] {
+        let cells: Vec<&str> = row.split(',').collect();
+        // μ̄ = 0.7: both periodic, λ1 < 0; err_λ1 finite.
+        assert_eq!((cells[3], cells[7]), ("periodic", "periodic"), "{row}");
+        assert!(cells[5].parse::<f64>().unwrap() < 0.0, "{row}");
+        assert!(cells[9].parse::<f64>().unwrap().is_finite(), "{row}");
+    }
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(a.join("sweep.json")).unwrap()).unwrap();
+    assert_eq!(json["parameter"], "k_d");
+    assert_eq!(json["points"].as_array().unwrap().len(), 2);
+    assert_eq!(json["points"][1]["value"], 0.2);
+    for f in ["sweep.svg", "sweep.png"] {
+        assert!(std::fs::metadata(a.join(f)).unwrap().len() > 1000, "{f}");
+    }
 }

@@ -6,6 +6,7 @@ mod compare;
 mod progress;
 mod reproduce;
 mod simulate;
+mod sweep;
 
 use anyhow::Result;
 use clap::{Parser, Subcommand};
@@ -26,6 +27,8 @@ enum Command {
     Compare(compare::CompareArgs),
     /// Reproduce every figure and number of the paper: data (CSV), plots (SVG, PNG), report.html/md.
     Reproduce(reproduce::ReproduceArgs),
+    /// Sweep one parameter (a gain, the actuator, the split, the forcing): λ1 and type of both systems, err_λ1, plot.
+    Sweep(sweep::SweepArgs),
 }
 
 /// Exit code for bad input (as clap uses for bad flags).
@@ -44,7 +47,27 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Simulate(a) => simulate::run(a),
         Command::Compare(a) => compare::run(a),
         Command::Reproduce(a) => reproduce::run(a),
+        Command::Sweep(a) => sweep::run(a),
     }
+}
+
+/// Worker threads from `--jobs` (default: all cores).
+///
+/// # Errors
+/// [`args::UsageError`] for 0 or more than 1024.
+fn jobs(requested: Option<usize>) -> Result<usize> {
+    Ok(match requested {
+        Some(0) => {
+            return Err(args::UsageError("invalid --jobs 0: expected at least 1".into()).into())
+        }
+        Some(j) if j > 1024 => {
+            return Err(
+                args::UsageError(format!("invalid --jobs {j}: expected at most 1024")).into(),
+            )
+        }
+        Some(j) => j,
+        None => std::thread::available_parallelism().map_or(1, |n| n.get()),
+    })
 }
 
 /// Whether an error is the user's input (exit 2) or a failure (exit 1).

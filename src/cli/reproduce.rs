@@ -82,14 +82,7 @@ pub fn run(a: ReproduceArgs) -> Result<()> {
         }
         settings.only = Some(set);
     }
-    let jobs = match a.jobs {
-        Some(0) => return Err(UsageError("invalid --jobs 0: expected at least 1".into()).into()),
-        Some(j) if j > 1024 => {
-            return Err(UsageError(format!("invalid --jobs {j}: expected at most 1024")).into())
-        }
-        Some(j) => j,
-        None => std::thread::available_parallelism().map_or(1, |n| n.get()),
-    };
+    let jobs = super::jobs(a.jobs)?;
     std::fs::create_dir_all(&a.out)
         .with_context(|| format!("cannot create output directory {}", a.out.display()))?;
     let pool = rayon::ThreadPoolBuilder::new()

@@ -1,5 +1,6 @@
 //! Output: tables, plots, report. Files are written atomically.
 
+pub mod design;
 pub mod plot;
 pub mod report;
 pub mod summary;

@@ -1,0 +1,145 @@
+//! `hybridsim sweep`: a one-parameter design sweep.
+
+use super::args::{InitialArgs, ModelArgs, SolverArgs, UsageError};
+use super::progress::Progress;
+use anyhow::{Context, Result};
+use clap::Args;
+use hybridsim::output::{design, plot, write_atomically};
+use hybridsim::study::design::{design_sweep, linear_grid};
+use hybridsim::study::sweep::PointSettings;
+use std::io::Write;
+use std::path::PathBuf;
+
+/// Flags of `sweep`.
+#[derive(Debug, Args)]
+pub struct SweepArgs {
+    /// Parameter to sweep: mu_bar, omega, gamma, l_c, m_a, gamma_a, k_a, k_p, k_i or k_d
+    /// (`-` for `_` accepted).
+    #[arg(long)]
+    param: String,
+    /// Values: a comma-separated list (`0,0.1,0.5`) or `start:end:count`
+    /// (`0:1:11`, both ends included).
+    #[arg(long, allow_hyphen_values = true)]
+    values: String,
+    #[command(flatten)]
+    model: ModelArgs,
+    #[command(flatten)]
+    solver: SolverArgs,
+    #[command(flatten)]
+    initial: InitialArgs,
+    /// End of each run τ_end (the paper's λ1 sweeps: 2500).
+    #[arg(long, default_value_t = 2500.0, allow_hyphen_values = true)]
+    t_end: f64,
+    /// Transient discarded before measuring.
+    #[arg(long, default_value_t = 500.0, allow_hyphen_values = true)]
+    transient: f64,
+    /// Worker threads (default: all cores). Results do not depend on it.
+    #[arg(long)]
+    jobs: Option<usize>,
+    /// Output directory: sweep.csv, sweep.json, sweep.svg, sweep.png.
+    #[arg(long, default_value = "sweep")]
+    out: PathBuf,
+}
+
+/// `a,b,c` or `start:end:count`.
+fn parse_values(spec: &str) -> Result<Vec<f64>> {
+    let bad = |why: &str| UsageError(format!("invalid --values {spec}: {why}"));
+    let parts: Vec<&str> = spec.split(':').collect();
+    if parts.len() == 3 {
+        let start: f64 = parts[0]
+            .trim()
+            .parse()
+            .map_err(|_| bad("start is not a number"))?;
+        let end: f64 = parts[1]
+            .trim()
+            .parse()
+            .map_err(|_| bad("end is not a number"))?;
+        let count: usize = parts[2]
+            .trim()
+            .parse()
+            .map_err(|_| bad("count is not a whole number"))?;
+        return Ok(linear_grid(start, end, count)?);
+    }
+    if parts.len() != 1 {
+        return Err(bad("expected a list a,b,c or start:end:count").into());
+    }
+    spec.split(',')
+        .map(|v| {
+            v.trim()
+                .parse::<f64>()
+                .map_err(|_| bad(&format!("`{}` is not a number", v.trim())).into())
+        })
+        .collect()
+}
+
+pub fn run(a: SweepArgs) -> Result<()> {
+    let base = a.model.parameters()?;
+    let parameter = a.param.replace('-', "_");
+    let values = parse_values(&a.values)?;
+    let settings = PointSettings {
+        solver: a.solver.solver(),
+        tolerances: a.solver.tolerances(),
+        transient: a.transient,
+        t_end: a.t_end,
+        ..PointSettings::default()
+    };
+    hybridsim::study::simulate::validate_tolerances(settings.tolerances)?;
+    if !(a.transient >= 0.0 && a.t_end > a.transient && a.t_end <= 1e7) {
+        return Err(UsageError(format!(
+            "invalid --t-end {} with --transient {}: expected 0 <= transient < t_end <= 1e7",
+            a.t_end, a.transient
+        ))
+        .into());
+    }
+    let jobs = super::jobs(a.jobs)?;
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(jobs)
+        .build()
+        .context("cannot start worker threads")?;
+    let initial = a.initial.initial_state();
+    let progress = Progress::new();
+    let result = pool.install(|| {
+        design_sweep(
+            &base,
+            &parameter,
+            &values,
+            &settings,
+            &initial,
+            &|done, total| progress.set_count("sweep", done, total),
+        )
+    });
+    progress.finish();
+    let sweep = result?;
+    std::fs::create_dir_all(&a.out)
+        .with_context(|| format!("cannot create output directory {}", a.out.display()))?;
+    let write = |name: &str, bytes: &[u8]| -> Result<()> {
+        let path = a.out.join(name);
+        write_atomically(&path, bytes).with_context(|| format!("cannot write {}", path.display()))
+    };
+    write("sweep.csv", design::csv(&sweep).as_bytes())?;
+    let mut json = serde_json::to_string_pretty(&sweep)?;
+    json.push('\n');
+    write("sweep.json", json.as_bytes())?;
+    let figure = design::figure(&sweep);
+    plot::render_svg(&figure, &a.out.join("sweep.svg"))?;
+    plot::render_png(&figure, &a.out.join("sweep.png"))?;
+    let mut out = std::io::stdout().lock();
+    out.write_all(design::summary(&sweep).as_bytes())?;
+    writeln!(out, "wrote {}/sweep.{{csv,json,svg,png}}", a.out.display())?;
+    out.flush()?;
+    Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn values_are_a_list_or_a_range() {
+        assert_eq!(parse_values("0, 0.5,2").unwrap(), [0.0, 0.5, 2.0]);
+        assert_eq!(parse_values("0:1:3").unwrap(), [0.0, 0.5, 1.0]);
+        for bad in ["", "a,b", "0:1", "0:1:x", "0:1:0", "1:2:3:4"] {
+            assert!(parse_values(bad).is_err(), "{bad}");
+        }
+    }
+}
