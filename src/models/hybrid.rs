@@ -375,24 +375,9 @@ mod tests {
     }
 
     #[test]
-    fn pid_with_the_spring_mass_damper_has_consistent_derivatives() {
-        let h = pid(0.2);
-        assert_eq!((h.interface.d_c.degree(), h.dim()), (3, 5));
-        let v = [0.3, -0.7, 1.1, 0.2, -0.4];
-        for (tau, x) in [
-            (0.0, [0.1, 0.2, 0.3, 0.4, 0.5]),
-            (3.7, [2.0, -1.0, -2.5, 0.7, 9.0]),
-        ] {
-            assert!(checks::jacobian_fd_error(&h, tau, &x) < 1e-7);
-            assert!(checks::constant_trace_error(&h, tau, &x) < 1e-9);
-            assert!(checks::second_derivative_fd_error(&h, tau, &x, &v) < 1e-6);
-        }
-    }
-
-    #[test]
     fn pid_flow_satisfies_eqs_24_and_25_with_the_third_derivative() {
         // Along the flow, θc''' = dθc''/dτ = J₁· f + ∂f₁/∂τ exactly (the
-        // Jacobian is checked against finite differences above). Eq. 24 must
+        // Jacobian is checked against finite differences). Eq. 24 must
         // hold for θc'', and Eq. 25, Σ_{i≤3} c_i θc^(i) = Σ_{i≤3} p_i θp^(i),
         // with that θc'''; dropping the c₃ term breaks it by c₃ θc''' = O(1).
         let h = pid(0.2);
@@ -489,15 +474,20 @@ mod tests {
 
     #[test]
     fn jacobian_and_second_derivatives_match_finite_differences() {
-        let h = paper();
+        // The paper's PI, and PID with the same actuator (deg Dc = 3, whose
+        // q̇ terms add entries to the last row and its second derivatives).
+        let pid = pid(0.2);
+        assert_eq!((pid.interface.d_c.degree(), pid.dim()), (3, 5));
         let v = [0.3, -0.7, 1.1, 0.2, -0.4];
-        for (tau, x) in [
-            (0.0, [0.1, 0.2, 0.3, 0.4, 0.5]),
-            (3.7, [2.0, -1.0, -2.5, 0.7, 9.0]),
-        ] {
-            assert!(checks::jacobian_fd_error(&h, tau, &x) < 1e-7);
-            assert!(checks::constant_trace_error(&h, tau, &x) < 1e-9);
-            assert!(checks::second_derivative_fd_error(&h, tau, &x, &v) < 1e-6);
+        for h in [paper(), pid] {
+            for (tau, x) in [
+                (0.0, [0.1, 0.2, 0.3, 0.4, 0.5]),
+                (3.7, [2.0, -1.0, -2.5, 0.7, 9.0]),
+            ] {
+                assert!(checks::jacobian_fd_error(&h, tau, &x) < 1e-7);
+                assert!(checks::constant_trace_error(&h, tau, &x) < 1e-9);
+                assert!(checks::second_derivative_fd_error(&h, tau, &x, &v) < 1e-6);
+            }
         }
     }
 
