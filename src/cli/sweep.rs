@@ -5,7 +5,7 @@ use super::progress::Progress;
 use anyhow::{Context, Result};
 use clap::Args;
 use hybridsim::output::{design, plot, write_atomically};
-use hybridsim::study::design::{design_sweep, linear_grid};
+use hybridsim::study::design::{design_sweep, geometric_grid, linear_grid};
 use hybridsim::study::sweep::PointSettings;
 use std::io::Write;
 use std::path::PathBuf;
@@ -21,6 +21,9 @@ pub struct SweepArgs {
     /// (`0:1:11`, both ends included).
     #[arg(long, allow_hyphen_values = true)]
     values: String,
+    /// Space `start:end:count` geometrically (`1:1000:4` is 1, 10, 100, 1000).
+    #[arg(long)]
+    log: bool,
     #[command(flatten)]
     model: ModelArgs,
     #[command(flatten)]
@@ -41,8 +44,8 @@ pub struct SweepArgs {
     out: PathBuf,
 }
 
-/// `a,b,c` or `start:end:count`.
-fn parse_values(spec: &str) -> Result<Vec<f64>> {
+/// `a,b,c` or `start:end:count` (geometric with `log`).
+fn parse_values(spec: &str, log: bool) -> Result<Vec<f64>> {
     let bad = |why: &str| UsageError(format!("invalid --values {spec}: {why}"));
     let parts: Vec<&str> = spec.split(':').collect();
     if parts.len() == 3 {
@@ -58,10 +61,14 @@ fn parse_values(spec: &str) -> Result<Vec<f64>> {
             .trim()
             .parse()
             .map_err(|_| bad("count is not a whole number"))?;
-        return Ok(linear_grid(start, end, count)?);
+        let grid = if log { geometric_grid } else { linear_grid };
+        return Ok(grid(start, end, count)?);
     }
     if parts.len() != 1 {
         return Err(bad("expected a list a,b,c or start:end:count").into());
+    }
+    if log {
+        return Err(bad("--log applies to start:end:count").into());
     }
     spec.split(',')
         .map(|v| {
@@ -75,7 +82,7 @@ fn parse_values(spec: &str) -> Result<Vec<f64>> {
 pub fn run(a: SweepArgs) -> Result<()> {
     let base = a.model.parameters()?;
     let parameter = a.param.replace('-', "_");
-    let values = parse_values(&a.values)?;
+    let values = parse_values(&a.values, a.log)?;
     let settings = PointSettings {
         solver: a.solver.solver(),
         tolerances: a.solver.tolerances(),
@@ -136,10 +143,13 @@ mod tests {
 
     #[test]
     fn values_are_a_list_or_a_range() {
-        assert_eq!(parse_values("0, 0.5,2").unwrap(), [0.0, 0.5, 2.0]);
-        assert_eq!(parse_values("0:1:3").unwrap(), [0.0, 0.5, 1.0]);
+        assert_eq!(parse_values("0, 0.5,2", false).unwrap(), [0.0, 0.5, 2.0]);
+        assert_eq!(parse_values("0:1:3", false).unwrap(), [0.0, 0.5, 1.0]);
+        assert_eq!(parse_values("1:100:3", true).unwrap(), [1.0, 10.0, 100.0]);
         for bad in ["", "a,b", "0:1", "0:1:x", "0:1:0", "1:2:3:4"] {
-            assert!(parse_values(bad).is_err(), "{bad}");
+            assert!(parse_values(bad, false).is_err(), "{bad}");
         }
+        assert!(parse_values("1,2", true).is_err());
+        assert!(parse_values("0:1:3", true).is_err());
     }
 }

@@ -178,6 +178,33 @@ pub fn linear_grid(start: f64, end: f64, count: usize) -> Result<Vec<f64>> {
         .collect())
 }
 
+/// The geometric grid of `count` values from `start` to `end` inclusive, both
+/// positive: `start (end/start)^{i/(count−1)}`, the last `end` exactly. For
+/// gains swept over decades.
+///
+/// # Errors
+/// As [`linear_grid`], and [`Error::InvalidParameter`] unless both ends are positive.
+pub fn geometric_grid(start: f64, end: f64, count: usize) -> Result<Vec<f64>> {
+    if !(start > 0.0 && end > 0.0) {
+        return Err(Error::invalid(
+            "values",
+            format!("{start}:{end}:{count}"),
+            "positive ends for a logarithmic grid",
+        ));
+    }
+    let fractions = linear_grid(0.0, 1.0, count)?;
+    let last = fractions.len() - 1;
+    Ok(fractions
+        .iter()
+        .enumerate()
+        .map(|(i, &t)| match i {
+            0 => start,
+            i if i == last => end,
+            _ => start * (end / start).powf(t),
+        })
+        .collect())
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -200,6 +227,14 @@ mod tests {
         assert_eq!(*linear_grid(0.0, 0.3, 7).unwrap().last().unwrap(), 0.3);
         assert!(linear_grid(0.0, 1.0, 0).is_err());
         assert!(linear_grid(0.0, f64::NAN, 3).is_err());
+        let g = geometric_grid(1.0, 1000.0, 4).unwrap();
+        assert_eq!((g[0], g[3]), (1.0, 1000.0));
+        assert!(
+            (g[1] - 10.0).abs() < 1e-12 && (g[2] - 100.0).abs() < 1e-12,
+            "{g:?}"
+        );
+        assert_eq!(geometric_grid(5.0, 7.0, 1).unwrap(), [5.0]);
+        assert!(geometric_grid(0.0, 1.0, 3).is_err());
     }
 
     #[test]
