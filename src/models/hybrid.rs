@@ -378,41 +378,73 @@ mod tests {
     fn pid_flow_satisfies_eqs_24_and_25_with_the_third_derivative() {
         // Along the flow, θc''' = dθc''/dτ = J₁· f + ∂f₁/∂τ exactly (the
         // Jacobian is checked against finite differences). Eq. 24 must
-        // hold for θc'', and Eq. 25, Σ_{i≤3} c_i θc^(i) = Σ_{i≤3} p_i θp^(i),
-        // with that θc'''; dropping the c₃ term breaks it by c₃ θc''' = O(1).
-        let h = pid(0.2);
-        let (c, p) = (&h.interface.d_c, &h.interface.d_p);
+        // hold for θc'', and Eq. 25, Σ c_i θc^(i) = Σ p_i θp^(i), with that
+        // θc'''; dropping the c₃ term breaks it by c₃ θc''' = O(1). Two
+        // orders: the spring–mass–damper (m = 3, θp''' the unknown) and the
+        // same actuator behind a first-order lag 1/(0.05 s + 1) (m = 4, θp'''
+        // a state and θp'''' the unknown).
+        let lagged = Actuator::Rational(TransferFunction {
+            num: Polynomial::new(vec![12.5, 25.0]),
+            den: Polynomial::new(vec![12.5, 25.0, 0.5]).mul(&Polynomial::new(vec![1.0, 0.05])),
+        });
+        let pid_lagged = HybridPendulum::new(
+            0.6,
+            0.1,
+            forcing(),
+            Interface::new(
+                Controller::Pid {
+                    k_p: 10.0,
+                    k_i: 3.0,
+                    k_d: 0.2,
+                },
+                lagged,
+            )
+            .unwrap(),
+        )
+        .unwrap();
         let (a, b) = (0.6f64.powi(3) / 3.0, 0.4f64.powi(3) / 3.0 + 0.6 * 0.4);
-        for (tau, x) in [
-            (0.4, [0.3, -0.8, 1.9, 0.4, -2.2]),
-            (5.0, [-2.0, 1.5, -1.0, 2.5, 7.0]),
-        ] {
-            let (mut f, mut jac, mut ft) = ([0.0; 5], [0.0; 25], [0.0; 5]);
-            h.rhs(tau, &x, &mut f);
-            h.jacobian(tau, &x, &mut jac);
-            h.time_derivative(tau, &x, &mut ft);
-            let theta_c_ddd: f64 = (0..5).map(|j| jac[5 + j] * f[j]).sum::<f64>() + ft[1];
-            let eq24 =
-                a * f[1] + b * x[4] + 0.1 * x[1] + 0.18 * x[0].sin() + (0.24 + 0.08) * x[2].sin()
+        for h in [pid(0.2), pid_lagged] {
+            let (c, p) = (&h.interface.d_c, &h.interface.d_p);
+            let n = h.dim();
+            let m = p.degree();
+            assert_eq!((c.degree(), n), (3, m + 2));
+            for (tau, x6) in [
+                (0.4, [0.3, -0.8, 1.9, 0.4, -2.2, 3.1]),
+                (5.0, [-2.0, 1.5, -1.0, 2.5, 7.0, -40.0]),
+            ] {
+                let x = &x6[..n];
+                let (mut f, mut jac, mut ft) = (vec![0.0; n], vec![0.0; n * n], vec![0.0; n]);
+                h.rhs(tau, x, &mut f);
+                h.jacobian(tau, x, &mut jac);
+                h.time_derivative(tau, x, &mut ft);
+                let theta_c_ddd: f64 = (0..n).map(|j| jac[n + j] * f[j]).sum::<f64>() + ft[1];
+                let eq24 = a * f[1]
+                    + b * x[4]
+                    + 0.1 * x[1]
+                    + 0.18 * x[0].sin()
+                    + (0.24 + 0.08) * x[2].sin()
                     - 1.2 * tau.cos();
-            assert!(eq24.abs() < 1e-12, "Eq. 24 residual {eq24}");
-            let theta_c = [x[0], x[1], f[1], theta_c_ddd];
-            let theta_p = [x[2], x[3], x[4], f[4]];
-            let terms: Vec<f64> = (0..4)
-                .flat_map(|i| {
-                    [
-                        c.coefficient(i) * theta_c[i],
-                        -p.coefficient(i) * theta_p[i],
-                    ]
-                })
-                .collect();
-            let residual: f64 = terms.iter().sum();
-            let scale: f64 = terms.iter().map(|t| t.abs()).sum();
-            assert!(
-                residual.abs() < 1e-12 * scale,
-                "Eq. 25 residual {residual} of {scale}"
-            );
-            assert!((c.coefficient(3) * theta_c_ddd).abs() > 1e-3 * scale);
+                assert!(eq24.abs() < 1e-12, "Eq. 24 residual {eq24}");
+                let theta_c = [x[0], x[1], f[1], theta_c_ddd];
+                // θp, θp', …, θp^(m−1) are states; θp^(m) is the last rate.
+                let theta_p: Vec<f64> = x[2..].iter().copied().chain([f[n - 1]]).collect();
+                let terms: Vec<f64> = (0..4)
+                    .map(|i| c.coefficient(i) * theta_c[i])
+                    .chain((0..=m).map(|i| -p.coefficient(i) * theta_p[i]))
+                    .collect();
+                let residual: f64 = terms.iter().sum();
+                let scale: f64 = terms.iter().map(|t| t.abs()).sum();
+                assert!(
+                    residual.abs() < 1e-12 * scale,
+                    "m = {m}: Eq. 25 residual {residual} of {scale}"
+                );
+                assert!((c.coefficient(3) * theta_c_ddd).abs() > 1e-3 * scale);
+            }
+            let v = [0.3, -0.7, 1.1, 0.2, -0.4, 0.9];
+            let x = [2.0, -1.0, -2.5, 0.7, 9.0, -3.0];
+            assert!(checks::jacobian_fd_error(&h, 3.7, &x[..n]) < 1e-7);
+            assert!(checks::constant_trace_error(&h, 3.7, &x[..n]) < 1e-9);
+            assert!(checks::second_derivative_fd_error(&h, 3.7, &x[..n], &v[..n]) < 1e-6);
         }
     }
 
