@@ -168,8 +168,12 @@ pub fn figure(s: &DesignSweep) -> Figure {
     )
 }
 
-/// `v` to 9 decimals without trailing zeros (`0.30000000000000004` → `0.3`).
+/// `v` to 9 decimals without trailing zeros (`0.30000000000000004` → `0.3`),
+/// in exponent form when tiny or huge (`1e-10`, not `0`).
 fn short(v: f64) -> String {
+    if v != 0.0 && !(1e-3..1e7).contains(&v.abs()) {
+        return format!("{v:e}");
+    }
     let s = format!("{v:.9}");
     let s = s.trim_end_matches('0').trim_end_matches('.');
     if s == "-0" {
@@ -203,6 +207,18 @@ pub fn summary(s: &DesignSweep) -> String {
             "{:>12}  {rl:>17}  {rc:>13}  {hl:>17}  {hc:>13}  {e:>10}",
             short(p.value)
         );
+    }
+    for p in &s.points {
+        for (name, r) in [("reference", &p.reference), ("hybrid", &p.hybrid)] {
+            if let Err(e) = r {
+                let _ = writeln!(
+                    out,
+                    "{} = {}, {name} failed: {e}",
+                    s.parameter,
+                    short(p.value)
+                );
+            }
+        }
     }
     out
 }
@@ -251,6 +267,16 @@ mod tests {
         );
         // The figure renders (two panels, finite data).
         assert!(crate::output::plot::svg_string(&figure(&s)).is_ok());
-        assert_eq!(summary(&s).lines().count(), 3);
+        let table = summary(&s);
+        assert_eq!(table.lines().count(), 4, "{table}");
+        assert!(table
+            .lines()
+            .nth(3)
+            .unwrap()
+            .starts_with("k_i = 100, hybrid failed: unstable interface"));
+        assert_eq!(
+            (short(1e-10), short(0.30000000000000004), short(0.0)),
+            ("1e-10".into(), "0.3".into(), "0".into())
+        );
     }
 }
