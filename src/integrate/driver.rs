@@ -125,7 +125,8 @@ const PACE_LIMIT: f64 = 10.0;
 /// [`IntegrationError::TooManySteps`] anyway, after minutes instead of seconds
 /// (a forcing frequency of 10⁶ over τ = 10⁴, say). Checked once at least 0.1 %
 /// of the budget and [`PACE_MIN_STEPS`] steps are spent. A run stopped by it
-/// would have had to slow its step rate more than tenfold to finish.
+/// could only have finished by covering more than ten times as much τ per
+/// step for the rest of the way.
 ///
 /// # Errors
 /// [`IntegrationError::PaceBeyondBudget`].
