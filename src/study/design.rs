@@ -64,6 +64,23 @@ pub struct DesignSweep {
 /// grid, or a value out of its range ([`Parameters::validate_ranges`]: the
 /// grid is the user's input). An interface that is unstable or too stiff at
 /// some values is not an error: those points carry the reason.
+///
+/// ```
+/// use hybridsim::models::Parameters;
+/// use hybridsim::study::design::design_sweep;
+/// use hybridsim::study::simulate::InitialState;
+/// use hybridsim::study::sweep::PointSettings;
+///
+/// let base = Parameters { mu_bar: 0.7, ..Parameters::default() };
+/// let settings = PointSettings { transient: 100.0, t_end: 600.0, ..PointSettings::default() };
+/// let sweep =
+///     design_sweep(&base, "k_d", &[0.0, 0.2], &settings, &InitialState::default(), &|_, _| {})
+///         .unwrap();
+/// // μ̄ = 0.7: the hybrid stays periodic with PI (Kd = 0) and with PID.
+/// for point in &sweep.points {
+///     assert_eq!(point.hybrid.as_ref().unwrap().classification, "periodic");
+/// }
+/// ```
 pub fn design_sweep(
     base: &Parameters,
     parameter: &str,
