@@ -25,10 +25,10 @@ fn output_dir() -> &'static Path {
     .1
 }
 
-const FIGURES: [&str; 24] = [
+const FIGURES: [&str; 25] = [
     "fig06", "fig07", "fig08", "fig09", "fig10", "fig11", "fig12", "fig13", "fig14", "fig15",
     "fig16", "fig17", "fig18", "fig19", "fig20", "fig21", "figA22", "figA23", "figA24", "figA25",
-    "figA26", "figA27", "figA28", "figA29",
+    "figA26", "figA27", "figA28", "figA29", "pid",
 ];
 
 #[test]

@@ -49,8 +49,8 @@ fn figure_id(name: &str) -> Option<&'static str> {
         .trim_start_matches(['.', '_']);
     let key = if let Some(a) = n.strip_prefix('a') {
         format!("figA{a}")
-    } else if n == "basin" {
-        "basin".into()
+    } else if n == "basin" || n == "pid" {
+        n.to_string()
     } else {
         format!("fig{:0>2}", n)
     };
@@ -283,6 +283,7 @@ mod tests {
         assert_eq!(figure_id("figA22"), Some("figA22"));
         assert_eq!(figure_id("a22"), Some("figA22"));
         assert_eq!(figure_id("basin"), Some("basin"));
+        assert_eq!(figure_id("PID"), Some("pid"));
         assert_eq!(figure_id("fig99"), None);
     }
 }

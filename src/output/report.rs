@@ -310,6 +310,16 @@ fn verdict_counts(claims: &[Claim]) -> String {
     )
 }
 
+/// The paper's figures (ids `fig…`) quote its caption; the others (the basin
+/// map, the PID extension) are ours.
+fn caption_label(figure_id: &str) -> &'static str {
+    if figure_id.starts_with("fig") {
+        "Paper’s caption."
+    } else {
+        "Caption (not in the paper)."
+    }
+}
+
 /// Escape text for HTML element content and attribute values.
 pub fn html_escape(s: &str) -> String {
     let mut out = String::with_capacity(s.len());
@@ -479,7 +489,11 @@ fn html_string(report: &Report, dir: &Path) -> std::result::Result<String, Strin
             );
         }
         if !s.caption.trim().is_empty() {
-            h.push_str("<p class=\"caption\"><span class=\"label\">Paper’s caption.</span></p>\n");
+            let _ = writeln!(
+                h,
+                "<p class=\"caption\"><span class=\"label\">{}</span></p>",
+                caption_label(&s.figure_id)
+            );
             h.push_str(&html_paragraphs(&s.caption, "caption"));
         }
         if !s.our_notes.trim().is_empty() {
@@ -644,7 +658,7 @@ fn markdown_string(report: &Report, dir: &Path) -> std::result::Result<String, S
             let _ = writeln!(m, "![{}]({})\n", md_escape(&s.figure_id), url_path(img));
         }
         if !s.caption.trim().is_empty() {
-            m.push_str("*Paper’s caption.*\n\n");
+            let _ = writeln!(m, "*{}*\n", caption_label(&s.figure_id));
             m.push_str(&md_paragraphs(&s.caption));
         }
         if !s.our_notes.trim().is_empty() {

@@ -4,6 +4,7 @@
 use crate::analysis::wrap_angle;
 use crate::output::plot::{CategoryGrid, Figure, Legend, Panel, Series, Style};
 use crate::output::report::{Claim, NumberRow, Verdict};
+use crate::study::design::DesignSweep;
 use crate::study::reproduce::{Reproduction, SweepRow, TrajectoryPair};
 use std::f64::consts::PI;
 
@@ -466,7 +467,51 @@ pub fn figures(rep: &Reproduction) -> (Vec<FigureEntry>, ErrorFractions) {
             ),
         });
     }
+    if let Some(sweep) = rep.pid.as_ref().filter(|_| s.wants("pid")) {
+        out.push(pid_figure(sweep));
+    }
     (out, frac)
+}
+
+/// The PID extension: λ1 of both systems and err_λ1 over the derivative gain.
+fn pid_figure(sweep: &DesignSweep) -> FigureEntry {
+    let mut figure = crate::output::design::figure(sweep);
+    figure.id = "pid".into();
+    figure.title = format!(
+        "PID: λ₁ and err_λ₁ over the derivative gain Kd, μ̄ = {}",
+        sweep.base.mu_bar
+    );
+    let errors: Vec<(f64, f64)> = sweep
+        .points
+        .iter()
+        .filter_map(|p| Some((p.value, p.err_lambda1?)))
+        .collect();
+    let pi = errors.iter().find(|(k, _)| *k == 0.0).map(|&(_, e)| e);
+    let best = errors.iter().copied().min_by(|a, b| a.1.total_cmp(&b.1));
+    let failed = sweep
+        .points
+        .iter()
+        .filter(|p| p.reference.is_err() || p.hybrid.is_err())
+        .count();
+    let t = &sweep.settings;
+    FigureEntry {
+        figure,
+        caption: "Not in the paper: the PI controller made PID, C(s) = (Kd s² + Kp s + Ki)/s, with the same actuator (deg Dc = 3, θc‴ eliminated by differentiating Eq. 24). Left: state-space λ₁ of the reference and the hybrid (±1σ dashed); right: err_λ₁ (Eq. 31).".into(),
+        notes: format!(
+            "{} values of Kd from {} to {}, Kp = {}, Ki = {}; each run τ to {} after a transient of {} (the λ1 sweeps' settings), ±1σ from {} blocks, so err_λ₁ below ≈ 0.1 is within the noise. err_λ₁ = {} at Kd = 0 (the paper's PI); smallest {}.{}",
+            sweep.points.len(),
+            sweep.points.first().map_or(0.0, |p| p.value),
+            sweep.points.last().map_or(0.0, |p| p.value),
+            sweep.base.k_p,
+            sweep.base.k_i,
+            t.t_end,
+            t.transient,
+            t.blocks,
+            pi.map_or("—".into(), fmt),
+            best.map_or("—".into(), |(k, e)| format!("{} at Kd = {k}", fmt(e))),
+            if failed > 0 { format!(" {failed} points failed (see results.json).") } else { String::new() }
+        ),
+    }
 }
 
 /// `E2(τ_k)` of a trajectory pair (Eq. 27).

@@ -19,6 +19,7 @@ use crate::models::Parameters;
 use crate::study::basin::{basin_map, BasinMap, BasinSettings, RECOMMENDED_1114};
 use crate::study::checkpoint::{fnv1a_hex, journaled_map, RunControl};
 use crate::study::compare::{compare, relative_error, CompareSettings, Comparison};
+use crate::study::design::{design_sweep, DesignSweep};
 use crate::study::simulate::{run_system, InitialState};
 use crate::study::sweep::{
     analyse_point, deserialize_classification_opt, par_map, Classification, PointResult,
@@ -30,10 +31,10 @@ use std::collections::BTreeSet;
 use std::time::Instant;
 
 /// Every figure id `reproduce` knows, in the paper's order.
-pub const FIGURE_IDS: [&str; 25] = [
+pub const FIGURE_IDS: [&str; 26] = [
     "fig06", "fig07", "fig08", "fig09", "fig10", "fig11", "fig12", "fig13", "fig14", "fig15",
     "fig16", "fig17", "fig18", "fig19", "fig20", "fig21", "figA22", "figA23", "figA24", "figA25",
-    "figA26", "figA27", "figA28", "figA29", "basin",
+    "figA26", "figA27", "figA28", "figA29", "basin", "pid",
 ];
 
 /// Settings of the reproduction. `Default` is the full run with the paper's
@@ -80,6 +81,11 @@ pub struct ReproduceSettings {
     pub basin: BasinSettings,
     /// μ̄ of the basin map (the paper's coexisting-rotation case).
     pub basin_mu: f64,
+    /// Derivative gains of the PID extension (not in the paper), swept at
+    /// `pid_mu` with the λ1 sweeps' per-point settings.
+    pub k_d_values: Vec<f64>,
+    /// μ̄ of the PID extension.
+    pub pid_mu: f64,
     /// Figures to produce (`None`: all).
     pub only: Option<BTreeSet<String>>,
 }
@@ -114,6 +120,8 @@ impl Default for ReproduceSettings {
                 ..BasinSettings::default()
             },
             basin_mu: 1.114,
+            k_d_values: (0..=10).map(|i| f64::from(i) / 20.0).collect(),
+            pid_mu: 1.2,
             only: None,
         }
     }
@@ -135,6 +143,7 @@ impl ReproduceSettings {
             transient: 300.0,
             l2_dt: 0.02,
             k_i_values: vec![1.0, 2.0, 3.0, 4.0, 6.0, 8.0, 10.0, 14.0, 20.0],
+            k_d_values: vec![0.0, 0.25, 0.5],
             dp5_check: vec![1.2],
             dp5_check_t_end: 400.0,
             basin: BasinSettings {
@@ -735,6 +744,8 @@ pub struct Reproduction {
     pub solver_check: Vec<std::result::Result<SolverCheck, String>>,
     /// Basin map at `basin_mu`.
     pub basin: Option<BasinMap>,
+    /// PID extension: the derivative-gain sweep at `pid_mu`.
+    pub pid: Option<DesignSweep>,
     /// Wall time of each study in seconds (run metadata: not part of the data).
     #[serde(skip)]
     pub timings: Vec<(String, f64)>,
@@ -957,6 +968,29 @@ pub fn reproduce_with(
         None
     };
     timings.push(("basin map".to_string(), clock.elapsed().as_secs_f64()));
+    clock = Instant::now();
+    let pid = if w(&["pid"]) {
+        let base = Parameters {
+            mu_bar: settings.pid_mu,
+            ..settings.parameters
+        };
+        let point = PointSettings {
+            solver: settings.solver,
+            tolerances: settings.tolerances,
+            ..settings.sweep.clone()
+        };
+        Some(design_sweep(
+            &base,
+            "k_d",
+            &settings.k_d_values,
+            &point,
+            &settings.initial,
+            &|d, t| progress("PID sweep", d, t),
+        )?)
+    } else {
+        None
+    };
+    timings.push(("PID sweep".to_string(), clock.elapsed().as_secs_f64()));
     Ok(Reproduction {
         timings,
         settings: settings.clone(),
@@ -968,6 +1002,7 @@ pub fn reproduce_with(
         comparisons,
         solver_check,
         basin,
+        pid,
     })
 }
 
@@ -1006,6 +1041,7 @@ mod tests {
             }],
             solver_check: Vec::new(),
             basin: None,
+            pid: None,
             timings: Vec::new(),
         };
         let f = rep.failures();
