@@ -358,20 +358,26 @@ mod tests {
 
     /// PID (`Kd`) with the paper's spring–mass–damper: `deg Dc = 3`.
     fn pid(k_d: f64) -> HybridPendulum {
-        let interface = Interface::new(
-            Controller::Pid {
-                k_p: 10.0,
-                k_i: 3.0,
-                k_d,
-            },
-            Actuator::SpringMassDamper {
-                m_a: 0.5,
-                gamma_a: 25.0,
-                k_a: 12.5,
-            },
-        )
-        .unwrap();
-        HybridPendulum::new(0.6, 0.1, forcing(), interface).unwrap()
+        pid_with(0.6, k_d, paper_actuator()).unwrap()
+    }
+
+    /// The paper's spring–mass–damper.
+    fn paper_actuator() -> Actuator {
+        Actuator::SpringMassDamper {
+            m_a: 0.5,
+            gamma_a: 25.0,
+            k_a: 12.5,
+        }
+    }
+
+    /// PID (Kp = 10, Ki = 3, `k_d`) with `actuator`, the rod split at `l_c`.
+    fn pid_with(l_c: f64, k_d: f64, actuator: Actuator) -> Result<HybridPendulum> {
+        let controller = Controller::Pid {
+            k_p: 10.0,
+            k_i: 3.0,
+            k_d,
+        };
+        HybridPendulum::new(l_c, 0.1, forcing(), Interface::new(controller, actuator)?)
     }
 
     #[test]
@@ -387,21 +393,7 @@ mod tests {
             num: Polynomial::new(vec![12.5, 25.0]),
             den: Polynomial::new(vec![12.5, 25.0, 0.5]).mul(&Polynomial::new(vec![1.0, 0.05])),
         });
-        let pid_lagged = HybridPendulum::new(
-            0.6,
-            0.1,
-            forcing(),
-            Interface::new(
-                Controller::Pid {
-                    k_p: 10.0,
-                    k_i: 3.0,
-                    k_d: 0.2,
-                },
-                lagged,
-            )
-            .unwrap(),
-        )
-        .unwrap();
+        let pid_lagged = pid_with(0.6, 0.2, lagged).unwrap();
         let (a, b) = (0.6f64.powi(3) / 3.0, 0.4f64.powi(3) / 3.0 + 0.6 * 0.4);
         for h in [pid(0.2), pid_lagged] {
             let (c, p) = (&h.interface.d_c, &h.interface.d_p);
@@ -481,24 +473,7 @@ mod tests {
         assert!((paper().linear_part_norm() - 3234.0).abs() < 1.0);
         // PID with a tiny computational piece: modes near −50 (a trace of
         // −50.8), but entries ∝ 1/Lc³ ≈ 1e15 that only cancel in exact arithmetic.
-        let tiny = HybridPendulum::new(
-            1e-5,
-            0.1,
-            forcing(),
-            Interface::new(
-                Controller::Pid {
-                    k_p: 10.0,
-                    k_i: 3.0,
-                    k_d: 0.2,
-                },
-                Actuator::SpringMassDamper {
-                    m_a: 0.5,
-                    gamma_a: 25.0,
-                    k_a: 12.5,
-                },
-            )
-            .unwrap(),
-        );
+        let tiny = pid_with(1e-5, 0.2, paper_actuator());
         assert!(tiny.unwrap_err().to_string().contains("‖L‖∞"));
         // A massless actuator is the lower-order interface, and accepted.
         assert_eq!(with(0.6, 0.0).unwrap().dim(), 4);
