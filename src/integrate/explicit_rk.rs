@@ -359,29 +359,7 @@ impl<S: System> ExplicitRk<S> {
 }
 
 impl<S: System> Stepper for ExplicitRk<S> {
-    fn dim(&self) -> usize {
-        self.n
-    }
-
-    fn tangent_columns(&self) -> usize {
-        self.columns
-    }
-
-    fn t(&self) -> f64 {
-        self.t
-    }
-
-    fn t_prev(&self) -> f64 {
-        self.t_old
-    }
-
-    fn state(&self) -> &[f64] {
-        &self.y[..self.n]
-    }
-
-    fn tangent(&self) -> &[f64] {
-        &self.y[self.n..]
-    }
+    stepper_accessors!(y, columns, t_old);
 
     /// # Panics
     /// If `tangent.len() != n k`.

@@ -694,29 +694,7 @@ impl<S: System> control::Adaptive for ExpRk4<S> {
 }
 
 impl<S: System> Stepper for ExpRk4<S> {
-    fn dim(&self) -> usize {
-        self.n
-    }
-
-    fn tangent_columns(&self) -> usize {
-        self.k
-    }
-
-    fn t(&self) -> f64 {
-        self.t
-    }
-
-    fn t_prev(&self) -> f64 {
-        self.t_prev
-    }
-
-    fn state(&self) -> &[f64] {
-        &self.z[..self.n]
-    }
-
-    fn tangent(&self) -> &[f64] {
-        &self.z[self.n..]
-    }
+    stepper_accessors!(z, k, t_prev);
 
     /// # Panics
     /// If `tangent.len() != n k`.

@@ -15,6 +15,33 @@
 //! between steps through [`Stepper::set_tangent`]. The driver functions in
 //! [`driver`] sample a stepper at given times (dense output) and locate events.
 
+/// The six one-line [`Stepper`] accessors of a stepper whose state and
+/// tangent columns live in one vector `[y, Y]`: `$z` that vector, `$k` the
+/// number of tangent columns, `$t_prev` the start of the last step (fields
+/// `n` and `t` are common to all).
+macro_rules! stepper_accessors {
+    ($z:ident, $k:ident, $t_prev:ident) => {
+        fn dim(&self) -> usize {
+            self.n
+        }
+        fn tangent_columns(&self) -> usize {
+            self.$k
+        }
+        fn t(&self) -> f64 {
+            self.t
+        }
+        fn t_prev(&self) -> f64 {
+            self.$t_prev
+        }
+        fn state(&self) -> &[f64] {
+            &self.$z[..self.n]
+        }
+        fn tangent(&self) -> &[f64] {
+            &self.$z[self.n..]
+        }
+    };
+}
+
 pub mod control;
 pub mod driver;
 pub mod events;

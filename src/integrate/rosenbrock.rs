@@ -428,29 +428,7 @@ impl<S: System> control::Adaptive for Rodas5P<S> {
 }
 
 impl<S: System> Stepper for Rodas5P<S> {
-    fn dim(&self) -> usize {
-        self.n
-    }
-
-    fn tangent_columns(&self) -> usize {
-        self.k
-    }
-
-    fn t(&self) -> f64 {
-        self.t
-    }
-
-    fn t_prev(&self) -> f64 {
-        self.t_prev
-    }
-
-    fn state(&self) -> &[f64] {
-        &self.z[..self.n]
-    }
-
-    fn tangent(&self) -> &[f64] {
-        &self.z[self.n..]
-    }
+    stepper_accessors!(z, k, t_prev);
 
     /// # Panics
     /// If `tangent.len() != n k`.
