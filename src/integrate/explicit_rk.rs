@@ -627,6 +627,19 @@ pub(crate) mod test_problems {
         }
     );
 
+    /// `y' = NaN`: every step must fail with a typed error.
+    pub struct NanRhs;
+    problem!(
+        NanRhs,
+        1,
+        |_t, _y, f| {
+            f[0] = f64::NAN;
+        },
+        |_t, _y, j| {
+            j[0] = 0.0;
+        }
+    );
+
     /// `y' = cos t`, solution `y0 + sin t`.
     pub struct Cosine;
     problem!(

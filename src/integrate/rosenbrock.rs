@@ -1063,22 +1063,14 @@ mod tests {
 
     #[test]
     fn non_finite_rhs_is_a_typed_error() {
-        struct Nan;
-        impl System for Nan {
-            fn dim(&self) -> usize {
-                1
-            }
-            fn rhs(&self, _t: f64, _y: &[f64], d: &mut [f64]) {
-                d[0] = f64::NAN;
-            }
-            fn jacobian(&self, _t: f64, _y: &[f64], j: &mut [f64]) {
-                j[0] = 0.0;
-            }
-            fn state_names(&self) -> Vec<String> {
-                vec!["y".into()]
-            }
-        }
-        let mut st = Rodas5P::new(Nan, 0.0, &[1.0], &[], opts(1e-6)).unwrap();
+        let mut st = Rodas5P::new(
+            crate::integrate::explicit_rk::test_problems::NanRhs,
+            0.0,
+            &[1.0],
+            &[],
+            opts(1e-6),
+        )
+        .unwrap();
         assert!(matches!(
             st.step(1.0),
             Err(IntegrationError::NonFiniteState { .. })
