@@ -181,7 +181,10 @@ fn tracking_delay(command: &[f64], response: &[f64], coordinate: Coordinate, lag
         }
     };
     let lags = lags as isize;
-    let values: Vec<f64> = (-lags..=lags).map(correlation).collect();
+    let values: Vec<f64> = match coordinate {
+        Coordinate::Angle => screened_circular(command, response, lags, &correlation),
+        Coordinate::Length => (-lags..=lags).map(correlation).collect(),
+    };
     let best = values
         .iter()
         .enumerate()
@@ -198,6 +201,72 @@ fn tracking_delay(command: &[f64], response: &[f64], coordinate: Coordinate, lag
     } else {
         lag as f64
     }
+}
+
+/// The circular correlations of [`tracking_delay`] at the lags `−L..=L`,
+/// exact (`correlation(k)`, `N` cosines each) where the result depends on
+/// them and `−∞` elsewhere: the lags are screened with the identity
+/// `cos(p − c) = cos p cos c + sin p sin c` from `4N` precomputed sines and
+/// cosines, and only the lags whose screened value is within `2B` of the
+/// screened maximum, and their neighbours, are evaluated exactly. `B` bounds
+/// `|screened − exact|`: the rounding of `p − c` (`ε max|θ|` per term), a few
+/// ulps per term from the products, and the summation error of a mean of `N`
+/// terms of modulus ≤ 1 (`N ε`, any summation order; Higham, *Accuracy and
+/// Stability of Numerical Algorithms*, 2nd ed., Eq. 4.4). The argmax and its
+/// neighbours, hence J1, are therefore those of the exact evaluation at every
+/// lag, at `O(N L)` multiply-adds instead of `O(N L)` cosines.
+fn screened_circular(
+    command: &[f64],
+    response: &[f64],
+    lags: isize,
+    correlation: &dyn Fn(isize) -> f64,
+) -> Vec<f64> {
+    let n = command.len();
+    let window = lags as usize..n - lags as usize;
+    let (cos_c, sin_c): (Vec<f64>, Vec<f64>) = command[window.clone()]
+        .iter()
+        .map(|c| (c.cos(), c.sin()))
+        .unzip();
+    let (cos_p, sin_p): (Vec<f64>, Vec<f64>) = response.iter().map(|p| (p.cos(), p.sin())).unzip();
+    let len = window.len();
+    let screened: Vec<f64> = (-lags..=lags)
+        .map(|k| {
+            let start = (window.start as isize + k) as usize;
+            let (cp, sp) = (&cos_p[start..start + len], &sin_p[start..start + len]);
+            // Four partial sums: the screen's rounding is bounded for any order.
+            let mut acc = [0.0_f64; 4];
+            for (j, ((a, b), (c, d))) in cos_c.iter().zip(&sin_c).zip(cp.iter().zip(sp)).enumerate()
+            {
+                acc[j % 4] += a * c + b * d;
+            }
+            (acc[0] + acc[1] + acc[2] + acc[3]) / len as f64
+        })
+        .collect();
+    let largest = command
+        .iter()
+        .chain(response)
+        .fold(0.0_f64, |m, x| m.max(x.abs()));
+    let bound = 4.0 * f64::EPSILON * (largest + len as f64 + 8.0);
+    let top = screened.iter().fold(f64::NEG_INFINITY, |m, &v| m.max(v));
+    let mut values = vec![f64::NEG_INFINITY; screened.len()];
+    let exact = |i: usize, values: &mut [f64]| {
+        if values[i] == f64::NEG_INFINITY {
+            values[i] = correlation(i as isize - lags);
+        }
+    };
+    for i in (0..screened.len()).filter(|&i| screened[i] >= top - 2.0 * bound) {
+        exact(i, &mut values);
+    }
+    let best = values
+        .iter()
+        .enumerate()
+        .fold(0, |b, (i, &v)| if v > values[b] { i } else { b });
+    for i in [best.wrapping_sub(1), best + 1] {
+        if i < values.len() {
+            exact(i, &mut values);
+        }
+    }
+    values
 }
 
 #[cfg(test)]
@@ -269,6 +338,42 @@ mod tests {
             "{}",
             j.j2_rms
         );
+    }
+
+    /// The screened search returns the lag of the exhaustive one (every lag
+    /// evaluated by its `N` cosines) on a chaotic-looking rotating signal
+    /// with near-ties far from the origin.
+    #[test]
+    fn the_screened_circular_search_equals_the_exhaustive_one() {
+        let times = grid(300.0, 0.01);
+        let theta = |t: f64| 1500.0 + 2.0 * t + 0.8 * (1.7 * t).sin() + 0.3 * (0.37 * t).cos();
+        for d in [0.0, 0.013, 0.2, -0.05] {
+            let command: Vec<f64> = times.iter().map(|&t| theta(t)).collect();
+            let response: Vec<f64> = times.iter().map(|&t| theta(t - d)).collect();
+            let lags = 157_usize;
+            let window = lags..command.len() - lags;
+            let exhaustive: Vec<f64> = (-(lags as isize)..=lags as isize)
+                .map(|k| {
+                    let sum: f64 = window
+                        .clone()
+                        .map(|i| (response[(i as isize + k) as usize] - command[i]).cos())
+                        .sum();
+                    sum / window.len() as f64
+                })
+                .collect();
+            let best = exhaustive
+                .iter()
+                .enumerate()
+                .fold(0, |b, (i, &v)| if v > exhaustive[b] { i } else { b });
+            let (m, z, p) = (exhaustive[best - 1], exhaustive[best], exhaustive[best + 1]);
+            let expected = best as f64 - lags as f64 + 0.5 * (m - p) / (m - 2.0 * z + p);
+            let got = tracking_delay(&command, &response, Coordinate::Angle, lags);
+            assert_eq!(
+                got.to_bits(),
+                expected.to_bits(),
+                "d = {d}: {got} vs {expected}"
+            );
+        }
     }
 
     #[test]
