@@ -416,3 +416,27 @@ fn a_second_run_into_the_same_directory_exits_2() {
     assert!(matches!(status.code(), Some(0 | 130)), "{status:?}");
     assert_journal_is_valid(&out.join("journal.jsonl"));
 }
+
+/// Issue 14: `--no-showcases` skips the two showcase studies (their figures
+/// are absent) and keeps the paper's figures.
+#[test]
+fn no_showcases_skips_the_two_showcase_studies() {
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("out");
+    let o = run_reproduce(&[
+        "--quick",
+        "--no-showcases",
+        "--only",
+        "fig08,study_verdict,study_basin",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    assert!(out.join("fig08.csv").is_file());
+    for id in ["study_verdict", "study_basin"] {
+        assert!(!out.join(format!("{id}.csv")).exists(), "{id} was made");
+    }
+    let run: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("run.json")).unwrap()).unwrap();
+    assert!(run["figures_wall_time_s"].as_f64().unwrap() >= 0.0);
+}

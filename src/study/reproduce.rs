@@ -976,162 +976,219 @@ pub fn reproduce_with(
             "a positive step giving at most 1e6 grid points",
         ));
     }
-    let mut timings: Vec<(String, f64)> = Vec::new();
-    let mut clock = Instant::now();
-    let mut lap = |name: &str, clock: &mut Instant| {
-        timings.push((name.to_string(), clock.elapsed().as_secs_f64()));
-        *clock = Instant::now();
-        check(control)
+    // Every study is a stage; the stages run concurrently on the pool, so
+    // that a stage's last long point does not hold the other core idle at a
+    // barrier (rayon's work stealing shares the cores between them). They
+    // start in `STAGES` order, the stages with the longest single points
+    // (DP5 runs, τ = 10⁴ comparisons and sections) first, the many short
+    // basin cells last to fill the gaps. Points do not depend on the
+    // schedule, so the results are those of a sequential run.
+    let timings = std::sync::Mutex::new(Vec::<(&'static str, f64)>::new());
+    let stage = |name: &'static str, f: &mut dyn FnMut() -> Result<()>| -> Result<()> {
+        check(control)?;
+        let start = Instant::now();
+        let r = f();
+        timings
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .push((name, start.elapsed().as_secs_f64()));
+        r
     };
+    let point = PointSettings {
+        solver: settings.solver,
+        tolerances: settings.tolerances,
+        ..settings.sweep.clone()
+    };
+    let (mut sweep_ki3, mut sweep_ki10) = (Vec::new(), Vec::new());
+    let (mut trajectories, mut sections) = (Vec::new(), Vec::new());
+    let (mut ki, mut ki_initial_states) = (Vec::new(), Vec::new());
+    let (mut comparisons, mut solver_checks) = (Vec::new(), Vec::new());
+    let (mut basin, mut pid, mut showcase_verdict, mut showcase_basin) = (None, None, None, None);
+    let mut results: [Result<()>; STAGES.len()] = std::array::from_fn(|_| Ok(()));
+    {
+        let [r_dp5, r_comparisons, r_sections, r_verdict, r_ki3, r_ki10, r_ki, r_pid, r_series, r_basin, r_rotation] =
+            &mut results;
+        rayon::scope_fifo(|s| {
+            s.spawn_fifo(|_| {
+                *r_dp5 = stage(STAGES[0], &mut || {
+                    if plan.solver_check {
+                        solver_checks = solver_check(settings, progress, control)?;
+                    }
+                    Ok(())
+                });
+            });
+            s.spawn_fifo(|_| {
+                // The paper's showcase points, each compared in full at the paper's horizons.
+                *r_comparisons = stage(STAGES[1], &mut || {
+                    comparisons = interruptible_map(
+                        &plan.comparisons,
+                        |c| comparison_row(settings, c),
+                        control,
+                        &|d, t| progress("comparisons", d, t),
+                    )?;
+                    Ok(())
+                });
+            });
+            s.spawn_fifo(|_| {
+                *r_sections = stage(STAGES[2], &mut || {
+                    sections = interruptible_map(
+                        &plan.sections,
+                        |c| section_pair(settings, c),
+                        control,
+                        &|d, t| progress("sections", d, t),
+                    )?
+                    .into_iter()
+                    .collect::<Result<_>>()?;
+                    Ok(())
+                });
+            });
+            s.spawn_fifo(|_| {
+                *r_verdict = stage(STAGES[3], &mut || {
+                    if plan.showcase_verdict {
+                        let spec = settings.showcase.verdict_spec(
+                            &settings.parameters,
+                            settings.solver,
+                            settings.tolerances,
+                            &settings.initial,
+                        )?;
+                        showcase_verdict = Some(verdict_map(&spec, control, &|d, t| {
+                            progress("verdict map μ̄ × Ki", d, t)
+                        })?);
+                    }
+                    Ok(())
+                });
+            });
+            s.spawn_fifo(|_| {
+                *r_ki3 = stage(STAGES[4], &mut || {
+                    if plan.sweep_ki3 {
+                        sweep_ki3 = lambda_sweep(
+                            settings,
+                            3.0,
+                            plan.sweep_ki3_nu,
+                            "λ1 sweep, Ki = 3",
+                            progress,
+                            control,
+                        )?;
+                    }
+                    Ok(())
+                });
+            });
+            s.spawn_fifo(|_| {
+                *r_ki10 = stage(STAGES[5], &mut || {
+                    if plan.sweep_ki10 {
+                        sweep_ki10 = lambda_sweep(
+                            settings,
+                            10.0,
+                            false,
+                            "λ1 sweep, Ki = 10",
+                            progress,
+                            control,
+                        )?;
+                    }
+                    Ok(())
+                });
+            });
+            s.spawn_fifo(|_| {
+                *r_ki = stage(STAGES[6], &mut || {
+                    (ki, ki_initial_states) = ki_studies(settings, plan, progress, control)?;
+                    Ok(())
+                });
+            });
+            s.spawn_fifo(|_| {
+                *r_pid = stage(STAGES[7], &mut || {
+                    if plan.pid {
+                        let base = Parameters {
+                            mu_bar: settings.pid_mu,
+                            ..settings.parameters
+                        };
+                        pid = Some(design_sweep(
+                            &base,
+                            "k_d",
+                            &settings.k_d_values,
+                            &point,
+                            &settings.initial,
+                            &|d, t| progress("PID sweep", d, t),
+                        )?);
+                    }
+                    Ok(())
+                });
+            });
+            s.spawn_fifo(|_| {
+                *r_series = stage(STAGES[8], &mut || {
+                    trajectories = interruptible_map(
+                        &plan.trajectories,
+                        |c| {
+                            trajectory_pair(
+                                settings,
+                                c.mu_bar,
+                                c.k_i,
+                                settings.initial_for(c.start),
+                                settings.l2_time,
+                                settings.l2_dt,
+                            )
+                        },
+                        control,
+                        &|d, t| progress("time series", d, t),
+                    )?
+                    .into_iter()
+                    .collect::<Result<_>>()?;
+                    Ok(())
+                });
+            });
+            s.spawn_fifo(|_| {
+                *r_basin = stage(STAGES[9], &mut || {
+                    if plan.basin {
+                        let b = BasinSettings {
+                            solver: settings.solver,
+                            tolerances: settings.tolerances,
+                            ..settings.basin.clone()
+                        };
+                        let p = Parameters {
+                            mu_bar: settings.basin_mu,
+                            ..settings.parameters
+                        };
+                        basin = Some(basin_map(&p, &b, &|f| {
+                            progress("basin map", (f * 1000.0) as usize, 1000)
+                        })?);
+                    }
+                    Ok(())
+                });
+            });
+            s.spawn_fifo(|_| {
+                *r_rotation = stage(STAGES[10], &mut || {
+                    if plan.showcase_basin {
+                        showcase_basin = Some(basin_showcase(
+                            &settings.showcase,
+                            &settings.parameters,
+                            settings.solver,
+                            settings.tolerances,
+                            &|f| progress("rotation basin map", (f * 1000.0) as usize, 1000),
+                        )?);
+                    }
+                    Ok(())
+                });
+            });
+        });
+    }
+    // The first failure in stage order, as a sequential run would report it
+    // (an interrupt anywhere is reported as such).
+    if results
+        .iter()
+        .any(|r| matches!(r, Err(crate::Error::Interrupted)))
+    {
+        return Err(crate::Error::Interrupted);
+    }
+    for r in results {
+        r?;
+    }
     check(control)?;
-    let sweep_ki3 = if plan.sweep_ki3 {
-        lambda_sweep(
-            settings,
-            3.0,
-            plan.sweep_ki3_nu,
-            "λ1 sweep, Ki = 3",
-            progress,
-            control,
-        )?
-    } else {
-        Vec::new()
-    };
-    lap("λ1 sweep, Ki = 3", &mut clock)?;
-    let sweep_ki10 = if plan.sweep_ki10 {
-        lambda_sweep(
-            settings,
-            10.0,
-            false,
-            "λ1 sweep, Ki = 10",
-            progress,
-            control,
-        )?
-    } else {
-        Vec::new()
-    };
-    lap("λ1 sweep, Ki = 10", &mut clock)?;
-    let trajectories: Vec<TrajectoryPair> = interruptible_map(
-        &plan.trajectories,
-        |c| {
-            trajectory_pair(
-                settings,
-                c.mu_bar,
-                c.k_i,
-                settings.initial_for(c.start),
-                settings.l2_time,
-                settings.l2_dt,
-            )
-        },
-        control,
-        &|d, t| progress("time series", d, t),
-    )?
-    .into_iter()
-    .collect::<Result<_>>()?;
-    lap("time series", &mut clock)?;
-    let sections: Vec<SectionPair> = interruptible_map(
-        &plan.sections,
-        |c| section_pair(settings, c),
-        control,
-        &|d, t| progress("sections", d, t),
-    )?
-    .into_iter()
-    .collect::<Result<_>>()?;
-    lap("sections", &mut clock)?;
-    let (ki, ki_initial_states) = ki_studies(settings, plan, progress, control)?;
-    lap("Ki study", &mut clock)?;
-    // The paper's showcase points, each compared in full at the paper's horizons.
-    let comparisons = interruptible_map(
-        &plan.comparisons,
-        |c| {
-            let p = Parameters {
-                mu_bar: c.mu_bar,
-                k_i: c.k_i,
-                ..settings.parameters
-            };
-            let initial = settings.initial_for(c.start);
-            let result = compare(&p, &settings.compare_settings(initial), &|_, _| {})
-                .map_err(PointFailure::from);
-            ComparisonRow {
-                mu_bar: c.mu_bar,
-                k_i: c.k_i,
-                result,
-            }
-        },
-        control,
-        &|d, t| progress("comparisons", d, t),
-    )?;
-    lap("comparisons", &mut clock)?;
-    let solver_check = if plan.solver_check {
-        solver_check(settings, progress, control)?
-    } else {
-        Vec::new()
-    };
-    lap("DP5 check", &mut clock)?;
-    let basin = if plan.basin {
-        let b = BasinSettings {
-            solver: settings.solver,
-            tolerances: settings.tolerances,
-            ..settings.basin.clone()
-        };
-        let p = Parameters {
-            mu_bar: settings.basin_mu,
-            ..settings.parameters
-        };
-        Some(basin_map(&p, &b, &|f| {
-            progress("basin map", (f * 1000.0) as usize, 1000)
-        })?)
-    } else {
-        None
-    };
-    lap("basin map", &mut clock)?;
-    let pid = if plan.pid {
-        let base = Parameters {
-            mu_bar: settings.pid_mu,
-            ..settings.parameters
-        };
-        let point = PointSettings {
-            solver: settings.solver,
-            tolerances: settings.tolerances,
-            ..settings.sweep.clone()
-        };
-        Some(design_sweep(
-            &base,
-            "k_d",
-            &settings.k_d_values,
-            &point,
-            &settings.initial,
-            &|d, t| progress("PID sweep", d, t),
-        )?)
-    } else {
-        None
-    };
-    lap("PID sweep", &mut clock)?;
-    let showcase_verdict = if plan.showcase_verdict {
-        let spec = settings.showcase.verdict_spec(
-            &settings.parameters,
-            settings.solver,
-            settings.tolerances,
-            &settings.initial,
-        )?;
-        Some(verdict_map(&spec, control, &|d, t| {
-            progress("verdict map μ̄ × Ki", d, t)
-        })?)
-    } else {
-        None
-    };
-    lap("verdict map μ̄ × Ki", &mut clock)?;
-    let showcase_basin = if plan.showcase_basin {
-        Some(basin_showcase(
-            &settings.showcase,
-            &settings.parameters,
-            settings.solver,
-            settings.tolerances,
-            &|f| progress("rotation basin map", (f * 1000.0) as usize, 1000),
-        )?)
-    } else {
-        None
-    };
-    lap("rotation basin map", &mut clock)?;
+    let mut timings: Vec<(String, f64)> = timings
+        .into_inner()
+        .unwrap_or_else(|e| e.into_inner())
+        .into_iter()
+        .map(|(name, t)| (name.to_string(), t))
+        .collect();
+    timings.sort_by_key(|(name, _)| STAGES.iter().position(|s| s == name));
     Ok(Reproduction {
         showcase_verdict,
         showcase_basin,
@@ -1144,10 +1201,43 @@ pub fn reproduce_with(
         ki,
         ki_initial_states,
         comparisons,
-        solver_check,
+        solver_check: solver_checks,
         basin,
         pid,
     })
+}
+
+/// The stages of [`reproduce_with`] in the order they start (their names
+/// are the keys of the run's stage times).
+pub const STAGES: [&str; 11] = [
+    "DP5 check",
+    "comparisons",
+    "sections",
+    "verdict map μ̄ × Ki",
+    "λ1 sweep, Ki = 3",
+    "λ1 sweep, Ki = 10",
+    "Ki study",
+    "PID sweep",
+    "time series",
+    "basin map",
+    "rotation basin map",
+];
+
+/// The full comparison at a showcase case.
+fn comparison_row(settings: &ReproduceSettings, c: &Case) -> ComparisonRow {
+    let p = Parameters {
+        mu_bar: c.mu_bar,
+        k_i: c.k_i,
+        ..settings.parameters
+    };
+    let initial = settings.initial_for(c.start);
+    let result =
+        compare(&p, &settings.compare_settings(initial), &|_, _| {}).map_err(PointFailure::from);
+    ComparisonRow {
+        mu_bar: c.mu_bar,
+        k_i: c.k_i,
+        result,
+    }
 }
 
 /// The Ki study of `plan.ki_study` and the series of `plan.ki_initial_states`,
