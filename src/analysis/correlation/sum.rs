@@ -146,7 +146,8 @@ pub(super) fn sum_prepared(p: &Prepared, settings: &CorrelationSettings) -> Resu
     let nb = thresholds.len();
     let dim = p.dim;
     // Bin of a distance key: a guess from the log spacing, corrected against
-    // the exact thresholds (no branchy binary search in the hot loop).
+    // the exact thresholds (no branchy binary search in the hot loop). The
+    // guess needs only a cheap logarithm: the correction makes the bin exact.
     let key_power = match metric {
         Metric::Euclidean => 2.0,
         Metric::Max => 1.0,
@@ -156,7 +157,7 @@ pub(super) fn sum_prepared(p: &Prepared, settings: &CorrelationSettings) -> Resu
         if d <= thresholds[0] {
             return 0;
         }
-        let guess = ((d.ln() / key_power - l0) / dl).ceil();
+        let guess = ((approximate_ln(d) / key_power - l0) / dl).ceil();
         let mut k = (guess.max(0.0) as usize).min(steps);
         while k > 0 && thresholds[k - 1] >= d {
             k -= 1;
@@ -220,4 +221,40 @@ pub(super) fn sum_prepared(p: &Prepared, settings: &CorrelationSettings) -> Resu
         correlation,
         distance_evaluations: evals,
     })
+}
+
+/// `ln x` to within 0.01 for a positive `x`, from its binary exponent and a
+/// quadratic in the mantissa `m ∈ [1, 2)`: `log₂ m ≈ (m − 1)(4 − m)/3`
+/// exact at both ends (`log₂ 1 = 0`, `log₂ 2 = 1`), maximum error 0.00971 in
+/// `log₂`; subnormal and non-finite `x` take the exact `ln`. Only used for the
+/// first guess of a bin that is then corrected against the exact thresholds.
+fn approximate_ln(x: f64) -> f64 {
+    let bits = x.to_bits();
+    let biased = (bits >> 52) & 0x7ff;
+    if biased == 0 || biased == 0x7ff {
+        return x.ln();
+    }
+    let m = f64::from_bits((bits & ((1_u64 << 52) - 1)) | (1023_u64 << 52));
+    let u = m - 1.0;
+    let log2 = (biased as f64 - 1023.0) + u * (4.0 - u) / 3.0;
+    log2 * std::f64::consts::LN_2
+}
+
+#[cfg(test)]
+mod approximate_ln_tests {
+    use super::approximate_ln;
+
+    #[test]
+    fn the_cheap_logarithm_is_within_its_bound_of_ln() {
+        let bound = 0.0098 * std::f64::consts::LN_2;
+        for k in -3000..3000 {
+            let x = 10f64.powf(k as f64 / 10.0) * 1.37;
+            if x.is_finite() && x > 0.0 {
+                assert!((approximate_ln(x) - x.ln()).abs() <= bound, "x = {x}");
+            }
+        }
+        assert_eq!(approximate_ln(1.0), 0.0);
+        assert_eq!(approximate_ln(4.0), 2.0 * std::f64::consts::LN_2);
+        assert_eq!(approximate_ln(5e-320), 5e-320_f64.ln());
+    }
 }
