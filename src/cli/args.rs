@@ -333,7 +333,8 @@ pub fn exact_delay<M: SplitSystem>(p: &M) -> bool {
 #[derive(Debug, Clone, Args)]
 pub struct SolverArgs {
     /// Integrator: `stiff` (Rodas5P, step set by accuracy), `exp` (exponential
-    /// Runge–Kutta of stiff order 4, no linear solves) or `dp5` (Dormand–Prince 5(4), the paper's).
+    /// Runge–Kutta of stiff order 4, no linear solves), `exprb` (exponential
+    /// Rosenbrock of order 4) or `dp5` (Dormand–Prince 5(4), the paper's).
     #[arg(long, value_enum, default_value_t = SolverChoice::Stiff)]
     pub solver: SolverChoice,
     /// Relative tolerance, in (0, 1).
@@ -354,6 +355,8 @@ pub enum SolverChoice {
     /// Exponential Runge–Kutta (Hochbruck–Ostermann, stiff order 4).
     #[value(alias = "exprk4")]
     Exp,
+    /// Exponential Rosenbrock `exprb43` (Hochbruck–Ostermann–Schweitzer, order 4).
+    Exprb,
 }
 
 impl SolverArgs {
@@ -363,6 +366,7 @@ impl SolverArgs {
             SolverChoice::Stiff => Solver::Stiff,
             SolverChoice::Dp5 => Solver::Dp5,
             SolverChoice::Exp => Solver::Exp,
+            SolverChoice::Exprb => Solver::Exprb,
         }
     }
     /// Library tolerances (validated later, with the other settings).

@@ -54,6 +54,7 @@ pub fn run(a: ReproduceArgs) -> Result<()> {
         super::args::SolverChoice::Stiff => Solver::Stiff,
         super::args::SolverChoice::Dp5 => Solver::Dp5,
         super::args::SolverChoice::Exp => Solver::Exp,
+        super::args::SolverChoice::Exprb => Solver::Exprb,
     };
     if let Some(only) = &a.only {
         let mut set = BTreeSet::new();

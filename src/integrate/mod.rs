@@ -24,6 +24,7 @@ pub mod driver;
 pub mod events;
 pub mod explicit_rk;
 pub mod exponential;
+pub mod exponential_rosenbrock;
 pub mod exponential_tableau;
 pub(crate) mod phi;
 pub mod rosenbrock;
@@ -175,6 +176,9 @@ pub enum Solver {
     /// Exponential Runge–Kutta of stiff order 4 (Hochbruck–Ostermann): the
     /// linear part exactly, the rest explicitly; no linear solves, no order reduction.
     Exp,
+    /// Exponential Rosenbrock method `exprb43` (Hochbruck–Ostermann–Schweitzer):
+    /// the Jacobian at each step start exactly, an error estimate of every component.
+    Exprb,
 }
 
 impl std::fmt::Display for Solver {
@@ -183,6 +187,7 @@ impl std::fmt::Display for Solver {
             Solver::Dp5 => "dp5",
             Solver::Stiff => "stiff",
             Solver::Exp => "exp",
+            Solver::Exprb => "exprb",
         })
     }
 }
@@ -243,6 +248,9 @@ pub fn make_stepper<'a, S: System + 'a>(
         Solver::Dp5 => Box::new(explicit_rk::Dopri5::new(system, t0, y0, tangent0, options)?),
         Solver::Stiff => Box::new(rosenbrock::Rodas5P::new(system, t0, y0, tangent0, options)?),
         Solver::Exp => Box::new(exponential::ExpRk4::new(system, t0, y0, tangent0, options)?),
+        Solver::Exprb => Box::new(exponential_rosenbrock::ExpRb43::new(
+            system, t0, y0, tangent0, options,
+        )?),
     })
 }
 

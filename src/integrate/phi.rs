@@ -26,17 +26,19 @@
 
 use crate::linalg::mat_mul;
 
-/// Number of φ-functions computed: `φ_0 … φ_3`.
-pub const PHI_COUNT: usize = 4;
+/// Number of φ-functions a [`PhiSet`] holds: `φ_0 … φ_4`.
+pub const PHI_COUNT: usize = 5;
 
-/// Degree of the Taylor polynomial for `φ_3(B)`, `‖B‖∞ ≤ 1/2`: the remainder is
-/// below `2^{−13}/16! ≈ 6·10⁻¹⁸`, under the unit roundoff relative to `φ_3 ≈ 1/6`.
+/// Degree of the Taylor polynomial for the highest `φ_p(B)`, `p ≤ 4`,
+/// `‖B‖∞ ≤ 1/2`: the remainder is below `2^{−13}/(13 + p)! ≈ 6·10⁻¹⁸` (p = 3),
+/// under the unit roundoff relative to `φ_p ≈ 1/p!`.
 const TAYLOR_DEGREE: usize = 12;
 
 /// Largest `‖B‖∞` the Taylor series is used for.
 const SCALED_NORM: f64 = 0.5;
 
-/// `φ_0 … φ_3` of one matrix, each `n × n` row-major.
+/// `φ_0 … φ_4` of one matrix, each `n × n` row-major (those above the
+/// requested highest one are left untouched).
 #[derive(Debug, Clone, PartialEq)]
 pub struct PhiSet {
     /// `phi[k]` holds `φ_k`.
@@ -90,10 +92,10 @@ fn inverse_factorial(m: usize) -> f64 {
     (1..=m).fold(1.0, |acc, v| acc / v as f64)
 }
 
-/// One doubling `φ_k(z) → φ_k(2z)`, `k = 0 … 3` (module docs).
-fn double(n: usize, from: &PhiSet, to: &mut PhiSet) {
+/// One doubling `φ_k(z) → φ_k(2z)`, `k = 0 … top` (module docs).
+fn double(n: usize, top: usize, from: &PhiSet, to: &mut PhiSet) {
     mat_mul(n, &from.phi[0], &from.phi[0], &mut to.phi[0]);
-    for k in 1..PHI_COUNT {
+    for k in 1..=top {
         mat_mul(n, &from.phi[0], &from.phi[k], &mut to.phi[k]);
         for j in 1..=k {
             let c = inverse_factorial(k - j);
@@ -117,6 +119,18 @@ pub fn phi_functions(
     half: &mut PhiSet,
     ws: &mut PhiWorkspace,
 ) {
+    phi_functions_to(a, h, 3, full, half, ws);
+}
+
+/// [`phi_functions`] for `k = 0 … top`, `top ≤ 4`.
+pub fn phi_functions_to(
+    a: &[f64],
+    h: f64,
+    top: usize,
+    full: &mut PhiSet,
+    half: &mut PhiSet,
+    ws: &mut PhiWorkspace,
+) {
     let n = ws.n;
     let norm = (0..n)
         .map(|i| a[i * n..(i + 1) * n].iter().map(|x| x.abs()).sum::<f64>())
@@ -133,31 +147,32 @@ pub fn phi_functions(
         *bi = scale * ai;
     }
 
-    // Horner for φ_3(B) = Σ_{i=0}^{d} B^i/(i+3)!, from the top term down.
+    debug_assert!(top < PHI_COUNT);
+    // Horner for φ_top(B) = Σ_{i=0}^{d} B^i/(i+top)!, from the highest term down.
     ws.t1.iter_mut().for_each(|x| *x = 0.0);
-    add_identity(n, &mut ws.t1, inverse_factorial(TAYLOR_DEGREE + 3));
+    add_identity(n, &mut ws.t1, inverse_factorial(TAYLOR_DEGREE + top));
     for i in (0..TAYLOR_DEGREE).rev() {
         mat_mul(n, &ws.b, &ws.t1, &mut ws.t2);
         std::mem::swap(&mut ws.t1, &mut ws.t2);
-        add_identity(n, &mut ws.t1, inverse_factorial(i + 3));
+        add_identity(n, &mut ws.t1, inverse_factorial(i + top));
     }
     let current = &mut ws.current;
-    current.phi[3].copy_from_slice(&ws.t1);
+    current.phi[top].copy_from_slice(&ws.t1);
     // φ_{k}(B) = B φ_{k+1}(B) + I/k!.
-    for k in (0..3).rev() {
+    for k in (0..top).rev() {
         let (lower, upper) = current.phi.split_at_mut(k + 1);
         mat_mul(n, &ws.b, &upper[0], &mut lower[k]);
         add_identity(n, &mut lower[k], inverse_factorial(k));
     }
 
     for _ in 0..s - 1 {
-        double(n, &ws.current, &mut ws.next);
+        double(n, top, &ws.current, &mut ws.next);
         std::mem::swap(&mut ws.current, &mut ws.next);
     }
-    for k in 0..PHI_COUNT {
+    for k in 0..=top {
         half.phi[k].copy_from_slice(&ws.current.phi[k]);
     }
-    double(n, &ws.current, full);
+    double(n, top, &ws.current, full);
 }
 
 #[cfg(test)]
@@ -181,7 +196,7 @@ mod tests {
 
     fn compute(a: &[f64], n: usize, h: f64) -> (PhiSet, PhiSet) {
         let (mut full, mut half) = (PhiSet::zeros(n), PhiSet::zeros(n));
-        phi_functions(a, h, &mut full, &mut half, &mut PhiWorkspace::new(n));
+        phi_functions_to(a, h, 4, &mut full, &mut half, &mut PhiWorkspace::new(n));
         (full, half)
     }
 
@@ -245,7 +260,7 @@ mod tests {
         let a = [-4.0, 50.0, 0.0, -4.0];
         let (full, _) = compute(&a, n, 0.8);
         let ha: Vec<f64> = a.iter().map(|x| 0.8 * x).collect();
-        for k in 0..3 {
+        for k in 0..PHI_COUNT - 1 {
             let mut lhs = vec![0.0; 4];
             mat_mul(n, &ha, &full.phi[k + 1], &mut lhs);
             add_identity(n, &mut lhs, inverse_factorial(k));

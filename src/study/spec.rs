@@ -662,10 +662,11 @@ mod parse {
             r.l2_time = number(v, "[run] l2_time")?;
         }
         if let Some(v) = t.get("solver") {
-            let names = ["stiff", "exp", "dp5"];
+            let names = ["stiff", "exp", "exprb", "dp5"];
             r.solver = match v.as_str() {
                 Some("stiff") => Solver::Stiff,
                 Some("exp") => Solver::Exp,
+                Some("exprb") => Solver::Exprb,
                 Some("dp5") => Solver::Dp5,
                 Some(s) => {
                     return Err(config(format!(
