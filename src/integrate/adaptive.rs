@@ -456,7 +456,7 @@ mod tests {
     use crate::integrate::test_problems::*;
     use crate::integrate::{integrate_to, make_stepper, Solver};
 
-    const SOLVERS: [Solver; 3] = [Solver::Dp5, Solver::Stiff, Solver::Exp];
+    const SOLVERS: [Solver; 4] = [Solver::Dp5, Solver::Stiff, Solver::Exp, Solver::Exprb];
 
     #[test]
     fn a_failing_model_component_is_named() {
