@@ -64,7 +64,7 @@ fn lyapunov(c: &mut Criterion) {
     g.sample_size(10)
         .warm_up_time(Duration::from_secs(1))
         .measurement_time(Duration::from_secs(30));
-    for solver in [Solver::Exp, Solver::Stiff] {
+    for solver in [Solver::Exp, Solver::Stiff, Solver::Exprb] {
         let settings = LyapunovSettings {
             solver,
             ..LyapunovSettings::default()
