@@ -862,7 +862,7 @@ mod tests {
     fn sampled_error<S: System>(sys: &S, y0: &[f64], tol: f64, t_end: f64) -> f64 {
         use crate::integrate::{sample_at, uniform_times};
         let times = uniform_times(0.0, t_end, 0.5).unwrap();
-        let mut run = |solver: Solver, tol: f64| {
+        let run = |solver: Solver, tol: f64| {
             let mut st = make_stepper(solver, sys, 0.0, y0, &[], options(tol)).unwrap();
             sample_at(st.as_mut(), &times).unwrap()
         };
