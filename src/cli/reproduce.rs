@@ -34,7 +34,7 @@ pub struct ReproduceArgs {
     /// Worker threads (default: all cores).
     #[arg(long)]
     jobs: Option<usize>,
-    /// Integrator: `stiff` (default), `exp` (fastest; see the README on its accuracy) or `dp5` (the paper's method; slow on the stiff hybrid).
+    /// Integrator: `stiff` (default), `exp` (fastest; see the README on its accuracy), `exprb` (exponential Rosenbrock, error control on every component; slower) or `dp5` (the paper's method; slow on the stiff hybrid).
     #[arg(long, value_enum, default_value_t = super::args::SolverChoice::Stiff)]
     solver: super::args::SolverChoice,
     /// Discard an existing journal (`OUT/journal.jsonl`) instead of resuming
