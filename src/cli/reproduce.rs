@@ -34,7 +34,7 @@ pub struct ReproduceArgs {
     /// Worker threads (default: all cores).
     #[arg(long)]
     jobs: Option<usize>,
-    /// Integrator: `stiff` (default), `exp` (fastest; see the README on its accuracy) or `dp5` (the paper's method; slow on the stiff hybrid).
+    /// Integrator: `stiff` (default), `exp` (fastest; see the README on its accuracy), `exprb` (exponential Rosenbrock, error control on every component; slower) or `dp5` (the paper's method; slow on the stiff hybrid).
     #[arg(long, value_enum, default_value_t = super::args::SolverChoice::Stiff)]
     solver: super::args::SolverChoice,
     /// Skip the two showcase studies (`study_verdict`, `study_basin`: ours,
@@ -58,6 +58,7 @@ pub fn run(a: ReproduceArgs) -> Result<()> {
         super::args::SolverChoice::Stiff => Solver::Stiff,
         super::args::SolverChoice::Dp5 => Solver::Dp5,
         super::args::SolverChoice::Exp => Solver::Exp,
+        super::args::SolverChoice::Exprb => Solver::Exprb,
     };
     if let Some(only) = &a.only {
         let mut set = BTreeSet::new();
