@@ -160,6 +160,22 @@ pub enum Error {
         /// The offending root, formatted.
         root: String,
     },
+    /// The hybrid diverges whatever its state: the loop of the interface and
+    /// the physical piece's state-independent feedback has a pole in the
+    /// right half-plane (`Interface::refuse_unstable_loop`).
+    #[error("unstable hybrid: {equation} has a pole at {pole} (delay {delay}, {model}; critical delay {critical_delay}); the hybrid diverges from almost every start, so it is not integrated: reduce the delay or compensate it")]
+    UnstableHybrid {
+        /// The characteristic equation, in words.
+        equation: String,
+        /// The unstable root, formatted.
+        pole: String,
+        /// The delay `τd`, formatted.
+        delay: String,
+        /// How the delay is modelled (`Padé order 6`, `exact`).
+        model: String,
+        /// The critical delay of the loop, formatted (`none`: no delay destabilises it).
+        critical_delay: String,
+    },
     /// An integration failed.
     #[error(transparent)]
     Integration(#[from] IntegrationError),

@@ -212,8 +212,204 @@ fn an_exact_delay_beyond_the_horizon_exits_2() {
         "exact",
         "--t-end",
         "1",
+        // Lc = 0.9: no critical delay, so the horizon is what refuses it.
+        "--l-c",
+        "0.9",
     ]);
     assert_eq!(out.status.code(), Some(2));
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(err.contains("horizon") && err.lines().count() == 1, "{err}");
+}
+
+/// Past the critical delay of the paper's pendulum (1.086e-3, `hybridsim
+/// interface`) every integrating command refuses at once: one line naming
+/// the pole and the critical delay, exit 2; a sweep records a failed point.
+#[test]
+fn a_diverging_delay_is_refused_before_integration() {
+    let started = std::time::Instant::now();
+    let cases: [&[&str]; 4] = [
+        &[
+            "compare",
+            "--mu-bar",
+            "1.2",
+            "--delay",
+            "0.05",
+            "--pade-order",
+            "6",
+        ],
+        &["compare", "--delay", "0.05", "--delay-model", "exact"],
+        &["simulate", "--delay", "0.0012"],
+        &["simulate", "--delay", "0.02", "--delay-model", "exact"],
+    ];
+    for args in cases {
+        let o = hybridsim(args);
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
+        assert!(
+            err.contains("unstable hybrid")
+                && err.contains("pole at")
+                && err.contains("critical delay 0.00108633"),
+            "{args:?}: {err}"
+        );
+        assert_eq!(err.trim_end().lines().count(), 1, "{args:?}: {err}");
+    }
+    assert!(
+        started.elapsed().as_secs_f64() < 10.0,
+        "{:?}",
+        started.elapsed()
+    );
+    // Below it the hybrid runs.
+    let o = hybridsim(&["simulate", "--delay", "0.001", "--t-end", "1"]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    // A sweep across it: the points past it fail, the sweep goes on.
+    let dir = tempfile::tempdir().unwrap();
+    let o = hybridsim(&[
+        "sweep",
+        "--param",
+        "delay",
+        "--values",
+        "0.0005,0.002",
+        "--t-end",
+        "300",
+        "--transient",
+        "100",
+        "--out",
+        dir.path().to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let csv = std::fs::read_to_string(dir.path().join("sweep.csv")).unwrap();
+    let rows: Vec<&str> = csv.lines().filter(|l| !l.starts_with('#')).collect();
+    assert_eq!(rows.len(), 3, "{csv}");
+    assert!(!rows[1].contains("unstable_interface"), "{csv}");
+    assert!(
+        rows[2].contains("unstable_interface") || rows[2].contains("unstable hybrid"),
+        "{csv}"
+    );
+}
+
+/// Issue 11: `compare --mu-bar 1.2 --delay 0.05 --pade-order 6 --json` and
+/// the same with `--delay-model exact` agree in classification and in λ1
+/// within 3σ (σ of the difference from the two reported standard errors).
+/// At Lc = 0.9, where τd = 0.05 is stable (`hybridsim interface --l-c 0.9
+/// --delay 0.05`: no critical delay); at the paper's Lc = 0.6 both are
+/// refused (critical delay 1.09e-3). Horizons shortened for the test's time
+/// (`--t-end 300 --transient 100 --l2-time 50`: 32 section points; the Padé
+/// ODE hybrid, eleven states with its full spectrum, takes most of it).
+#[test]
+fn compare_with_the_exact_delay_agrees_with_its_pade_approximant() {
+    let run = |model: &str| -> serde_json::Value {
+        let o = hybridsim(&[
+            "compare",
+            "--mu-bar",
+            "1.2",
+            "--l-c",
+            "0.9",
+            "--delay",
+            "0.05",
+            "--pade-order",
+            "6",
+            "--delay-model",
+            model,
+            "--t-end",
+            "300",
+            "--transient",
+            "100",
+            "--l2-time",
+            "50",
+            "--json",
+        ]);
+        assert!(
+            o.status.success(),
+            "{model}: {}",
+            String::from_utf8_lossy(&o.stderr)
+        );
+        serde_json::from_slice(&o.stdout).unwrap()
+    };
+    let (pade, exact) = (run("pade"), run("exact"));
+    let (hp, he) = (&pade["hybrid"], &exact["hybrid"]);
+    assert_eq!(hp["classification"], he["classification"], "{hp} {he}");
+    assert_eq!(hp["classification"], "chaotic");
+    let lambda = |h: &serde_json::Value| {
+        (
+            h["exponents"][0].as_f64().unwrap(),
+            h["exponents_stderr"][0].as_f64().unwrap(),
+        )
+    };
+    let ((lp, sp), (le, se)) = (lambda(hp), lambda(he));
+    assert!(sp > 0.0 && se > 0.0 && sp < 0.1 && se < 0.1, "{sp} {se}");
+    assert!(
+        (lp - le).abs() < 3.0 * sp.hypot(se),
+        "λ1 {lp} ± {sp} (Padé) vs {le} ± {se} (exact)"
+    );
+    // The exact run's own keys: one exponent, no dimension, the same case keys.
+    assert_eq!(he["exponents"].as_array().unwrap().len(), 1);
+    assert!(exact["errors"]["lyapunov_dimension"].is_null());
+    assert_eq!(exact["case"], pade["case"]);
+    for key in ["j1_delay", "j2_rms", "j3_peak"] {
+        assert!(
+            exact["tracking"][key].as_f64().unwrap().is_finite(),
+            "{key}"
+        );
+    }
+    // The reference does not see the delay model: bit for bit the same.
+    assert_eq!(
+        pade["reference"]["exponents"],
+        exact["reference"]["exponents"]
+    );
+}
+
+#[test]
+fn compare_refuses_an_exact_delay_beyond_its_horizon() {
+    let o = hybridsim(&[
+        "compare",
+        "--l-c",
+        "0.9",
+        "--delay",
+        "60",
+        "--delay-model",
+        "exact",
+        "--t-end",
+        "300",
+        "--transient",
+        "100",
+        "--l2-time",
+        "50",
+    ]);
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(o.status.code(), Some(2), "{err}");
+    assert!(
+        err.contains("invalid --delay 60") || err.contains("invalid delay = 60"),
+        "{err}"
+    );
+    assert!(err.contains("horizon 50"), "{err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
+}
+
+/// `reproduce --quick --only delay`: the figure's CSV, SVG and PNG, the
+/// diverging points named, no NaN.
+#[test]
+fn reproduce_draws_the_delay_figure() {
+    let dir = tempfile::tempdir().unwrap();
+    let o = hybridsim(&[
+        "reproduce",
+        "--quick",
+        "--only",
+        "delay",
+        "--out",
+        dir.path().to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    for ext in ["csv", "svg", "png"] {
+        let p = dir.path().join(format!("delay.{ext}"));
+        assert!(
+            p.metadata().map(|m| m.len() > 100).unwrap_or(false),
+            "{p:?}"
+        );
+    }
+    let csv = std::fs::read_to_string(dir.path().join("delay.csv")).unwrap();
+    assert!(
+        csv.contains("hybrid diverges") && csv.contains("critical delay"),
+        "{csv}"
+    );
+    assert!(!csv.to_lowercase().contains("nan"), "{csv}");
 }

@@ -446,3 +446,49 @@ fn an_unstable_loop_is_reported_by_interface_and_refused_by_simulate() {
     assert_eq!(o.status.code(), Some(2));
     assert!(stderr(&o).contains("unstable interface") && stderr(&o).contains("pole at"));
 }
+
+/// `params` lists the choice parameters with their options and defaults
+/// (the part names), in the table and in `--json`.
+#[test]
+fn params_lists_the_choice_parameters() {
+    let v = json(&["params", "--json", "--model", "pendulum"]);
+    let choices = v[0]["choices"].as_array().expect("choices");
+    let find = |name: &str| {
+        choices
+            .iter()
+            .find(|c| c["name"] == name)
+            .unwrap_or_else(|| panic!("{name} in {v}"))
+    };
+    for (name, options, default) in [
+        ("controller", &["p", "pi", "pid"][..], "pi"),
+        (
+            "compensator",
+            &["none", "lead", "extrapolation"][..],
+            "none",
+        ),
+        (
+            "actuator",
+            &["smd", "massless", "rths-benchmark"][..],
+            "smd",
+        ),
+        ("delay_model", &["pade", "exact"][..], "pade"),
+    ] {
+        let c = find(name);
+        let got: Vec<&str> = c["options"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|o| o["name"].as_str().unwrap())
+            .collect();
+        assert_eq!(got, options, "{name}");
+        assert_eq!(c["default"], default, "{name}");
+        assert_eq!(c["flag"], format!("--{}", name.replace('_', "-")));
+    }
+    let o = hybridsim(&["params", "--model", "pendulum"]);
+    let text = stdout(&o);
+    assert!(
+        text.contains("--delay-model / delay_model") && text.contains("(default pade)"),
+        "{text}"
+    );
+    assert!(text.contains("    rths-benchmark  "), "{text}");
+}

@@ -20,11 +20,14 @@ use hybridsim::analysis::frequency::{
 use hybridsim::analysis::lyapunov::lyapunov_spectrum_with_progress;
 use hybridsim::analysis::poincare::stroboscopic_section;
 use hybridsim::integrate::{Solver, Tolerances};
+use hybridsim::models::exact_delay::ExactDelayModel;
 use hybridsim::models::{
     model_info, DuffingParameters, Interface, InterfaceParts, Parameters, SplitSystem, MODELS,
 };
-use hybridsim::study::compare::{compare, CompareSettings};
-use hybridsim::study::simulate::{prepare, InitialState, SimulationSettings, StreamError, Which};
+use hybridsim::study::compare::{compare, compare_exact_delay, CompareSettings};
+use hybridsim::study::simulate::{
+    prepare, simulate_exact_delay, InitialState, SimulationSettings, StreamError, Which,
+};
 use messages::{
     in_flag_terms, invalid_choice, parameters_of, Check, Value, COMMON_FLAGS, COMPARE_FLAGS,
 };
@@ -104,9 +107,10 @@ pub(crate) fn to_pyerr(py: Python<'_>, failure: Failure) -> PyErr {
         Failure::Usage(text) => PyValueError::new_err(text),
         Failure::Signal(e) => e,
         Failure::Library(e) => match &e {
-            E::InvalidParameter { .. } | E::Config { .. } | E::UnstableInterface { .. } => {
-                PyValueError::new_err(e.to_string())
-            }
+            E::InvalidParameter { .. }
+            | E::Config { .. }
+            | E::UnstableInterface { .. }
+            | E::UnstableHybrid { .. } => PyValueError::new_err(e.to_string()),
             E::Integration(I::InvalidSetting { .. } | I::BeyondStabilityBudget { .. }) => {
                 PyValueError::new_err(e.to_string())
             }
@@ -355,6 +359,29 @@ fn simulate<'py>(
             initial: common.initial(),
         };
         let flags: [&[(&str, &str)]; 2] = [&COMMON_FLAGS, &messages::SIMULATE_FLAGS];
+        // `delay_model="exact"`: the method-of-steps hybrid, as the CLI's
+        // `simulate --delay-model exact` (in memory, not interruptible).
+        let exact = with_model!(model, &params, &SIMULATE_KEYWORDS, Check::Ranges, p => {
+            p.wants_exact_delay()
+        });
+        if exact {
+            return with_model!(model, &params, &SIMULATE_KEYWORDS, Check::Ranges, p => {
+                let sim = simulate_exact_delay(&p, which, &settings).map_err(|e| flagged(e, &flags))?;
+                let parts: Vec<_> = [&sim.reference, &sim.hybrid].into_iter().flatten().collect();
+                let mut columns = vec!["tau".to_string()];
+                for t in &parts {
+                    columns.extend(t.columns.iter().cloned());
+                }
+                let mut rows = Vec::new();
+                for (k, &tau) in parts.first().map_or(&[][..], |t| &t.trajectory.t[..]).iter().enumerate() {
+                    rows.push(tau);
+                    for t in &parts {
+                        rows.extend_from_slice(t.trajectory.sample(k));
+                    }
+                }
+                Ok((rows, columns))
+            });
+        }
         with_model!(model, &params, &SIMULATE_KEYWORDS, p => {
             let prepared = prepare(&p, which, &settings).map_err(|e| flagged(e, &flags))?;
             let mut columns = vec!["tau".to_string()];
@@ -403,6 +430,16 @@ fn compare_json(
     common: Common,
 ) -> PyResult<String> {
     call(py, |stop| {
+        let exact = with_model!(model, &params, &COMPARE_KEYWORDS, Check::Ranges, p => {
+            p.wants_exact_delay()
+        });
+        if exact {
+            return with_model!(model, &params, &COMPARE_KEYWORDS, Check::Ranges, p => {
+                let settings = compare_settings(&common, t_end, transient, delta_tau, blocks, l2_time)?;
+                let result = compare_exact_delay(&p, &settings, &|_stage, _fraction| stop_if(stop))?;
+                serde_json::to_string(&result).map_err(|e| Failure::Usage(e.to_string()))
+            });
+        }
         with_model!(model, &params, &COMPARE_KEYWORDS, p => {
             let settings = compare_settings(&common, t_end, transient, delta_tau, blocks, l2_time)?;
             let result = compare(&p, &settings, &|_stage, _fraction| stop_if(stop))?;

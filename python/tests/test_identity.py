@@ -104,3 +104,40 @@ def test_params_match_cli(cli):
         # `choices` is the Python side's addition (the named parts).
         registry.pop("choices")
         assert [registry] == json.loads(out)
+
+
+@pytest.mark.parametrize("system", ["both", "hybrid"])
+def test_exact_delay_simulate_matches_cli(cli, system):
+    """delay_model="exact": the method-of-steps hybrid, bit for bit the CLI's
+    (at Lc = 0.9, where the hybrid tolerates τd = 0.02)."""
+    code, out, err = cli(
+        "simulate", "--system", system, "--mu-bar", "0.7", "--l-c", "0.9", "--delay", "0.02",
+        "--delay-model", "exact", "--t-end", "20", "--dt-out", "0.25",
+    )
+    assert code == 0, err
+    expected, expected_columns = parse_csv(out)
+    data, columns = hybridsim.simulate(
+        system=system, t_end=20, dt_out=0.25, mu_bar=0.7, l_c=0.9, delay=0.02,
+        delay_model="exact",
+    )
+    assert columns == expected_columns
+    assert data.shape == expected.shape == (81, len(columns))
+    assert data.tobytes() == expected.tobytes()
+
+
+def test_exact_delay_compare_matches_cli_json(cli):
+    settings = {"t_end": 300.0, "transient": 100.0, "l2_time": 50.0}
+    args = [a for k, v in settings.items() for a in (flag(k), str(v))]
+    params = ["--l-c", "0.9", "--delay", "0.05", "--delay-model", "exact"]
+    code, out, err = cli("compare", "--json", *params, *args)
+    assert code == 0, err
+    result = hybridsim.compare(**settings, l_c=0.9, delay=0.05, delay_model="exact")
+    assert json.dumps(result) == json.dumps(json.loads(out))
+    assert len(result["hybrid"]["exponents"]) == 1
+
+
+def test_a_diverging_delay_is_a_value_error():
+    with pytest.raises(ValueError, match="unstable hybrid.*critical delay 0.00108633"):
+        hybridsim.simulate(t_end=1, delay=0.05, pade_order=6)
+    with pytest.raises(ValueError, match="unstable hybrid"):
+        hybridsim.simulate(t_end=1, delay=0.05, delay_model="exact")

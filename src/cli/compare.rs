@@ -6,8 +6,13 @@ use super::progress::Progress;
 use anyhow::Result;
 use clap::Args;
 use hybridsim::analysis::TrackingIndicators;
+use hybridsim::models::exact_delay::ExactDelayModel;
+use hybridsim::models::SplitSystem;
 use hybridsim::output::summary::comparison_table;
-use hybridsim::study::compare::{compare, CompareSettings};
+use hybridsim::study::compare::{
+    compare, compare_exact_delay, CompareSettings, DelayedSystemReport, ExactDelayComparison,
+    SystemReport,
+};
 use std::path::PathBuf;
 
 /// Flags of `compare`.
@@ -63,8 +68,62 @@ pub(crate) fn tracking_line(t: &TrackingIndicators, window_end: f64) -> String {
     )
 }
 
+/// `compare --delay-model exact`'s table: the two systems' λ1 (±σ), type,
+/// ν and rotation, the case, err_λ1 and err_ν, E2 and E2h.
+fn exact_delay_table<M: SplitSystem>(c: &ExactDelayComparison<M>) -> String {
+    let opt = |v: Option<f64>| v.map_or_else(|| "-".to_string(), |x| format!("{x:.6}"));
+    let row = |name: &str, l: f64, s: f64, kind: String, nu: Option<f64>, rot: Option<f64>| {
+        format!(
+            "  {name:<22} λ1 = {l:.6} ± {s:.6}  type {kind:<12} ν = {:<10} rotation {}\n",
+            opt(nu),
+            opt(rot)
+        )
+    };
+    let r: &SystemReport = &c.reference;
+    let h: &DelayedSystemReport = &c.hybrid;
+    let kind = |k: hybridsim::analysis::RegimeKind, p: Option<usize>| match p {
+        Some(n) => format!("{}-{n}", k.as_str()),
+        None => k.as_str().to_string(),
+    };
+    let mut t = format!(
+        "compare (hybrid with the exact delay {}, method of steps)\n",
+        c.parameters.get("delay").unwrap_or(0.0)
+    );
+    t.push_str(&row(
+        "reference",
+        r.exponents[0],
+        r.exponents_stderr[0],
+        kind(r.classification, r.period),
+        r.correlation_exponent,
+        r.rotation,
+    ));
+    t.push_str(&row(
+        "hybrid (exact delay)",
+        h.exponents[0],
+        h.exponents_stderr[0],
+        kind(h.classification, h.period),
+        h.correlation_exponent,
+        h.rotation,
+    ));
+    t.push_str(&format!("  case {}: {}\n", c.case, c.verdict));
+    t.push_str(&format!(
+        "  err_λ1 = {} ± {}, err_ν = {} ± {}, E2 = {:.6}, E2h = {:.6} (err_dL: no spectrum of the delay equation)\n",
+        opt(c.errors.lambda1),
+        opt(c.errors_stderr.lambda1),
+        opt(c.errors.correlation_exponent),
+        opt(c.errors_stderr.correlation_exponent),
+        c.errors.e2,
+        c.errors.e2h
+    ));
+    t
+}
+
 pub fn run(a: CompareArgs) -> Result<()> {
-    let choice = a.model.choice()?;
+    // With `--delay-model exact` the hybrid is the method-of-steps one,
+    // which the ODE hybrid's checks refuse; its own run checks it.
+    let checked = a.model.choice_checked(false)?;
+    let exact = with_model!(checked, p => p.wants_exact_delay());
+    let choice = if exact { checked } else { a.model.choice()? };
     let settings = CompareSettings {
         solver: a.solver.solver(),
         tolerances: a.solver.tolerances(),
@@ -84,6 +143,22 @@ pub fn run(a: CompareArgs) -> Result<()> {
     out::check(a.out.as_deref())?;
     let progress = Progress::new();
     let text = with_model!(choice, p => {
+        if exact {
+            let result =
+                compare_exact_delay(p, &settings, &|stage, f| progress.set_fraction(stage, f));
+            progress.finish();
+            let result = result?;
+            let text = if a.json {
+                let mut s = serde_json::to_string_pretty(&result)?;
+                s.push('\n');
+                s
+            } else {
+                let mut table = exact_delay_table(&result);
+                table.push_str(&tracking_line(&result.tracking, settings.l2_time));
+                table
+            };
+            return Output::open(a.out.as_deref())?.write_and_finish(text.as_bytes());
+        }
         let result = compare(p, &settings, &|stage, f| progress.set_fraction(stage, f));
         progress.finish();
         let result = result?;

@@ -95,7 +95,8 @@ pub fn exit_code(err: &anyhow::Error) -> u8 {
             return match e {
                 hybridsim::Error::InvalidParameter { .. }
                 | hybridsim::Error::Config { .. }
-                | hybridsim::Error::UnstableInterface { .. } => EXIT_USAGE,
+                | hybridsim::Error::UnstableInterface { .. }
+                | hybridsim::Error::UnstableHybrid { .. } => EXIT_USAGE,
                 hybridsim::Error::Integration(
                     hybridsim::IntegrationError::InvalidSetting { .. }
                     | hybridsim::IntegrationError::BeyondStabilityBudget { .. },

@@ -63,7 +63,54 @@ fn table(model: &ModelInfo) -> String {
         out.push_str(&line([&r[0], &r[1], &r[2], &r[3], &r[4], &r[5]]));
         out.push('\n');
     }
+    out.push_str(&choice_table(model));
     out
+}
+
+/// The choice parameters (named parts): flag, meaning, default, then each
+/// option with what it is.
+fn choice_table(model: &ModelInfo) -> String {
+    if model.choices.is_empty() {
+        return String::new();
+    }
+    let mut out = String::from("  choices (flag / config key, default, options):\n");
+    for c in model.choices {
+        out.push_str(&format!(
+            "  {} / {} — {} (default {})\n",
+            c.flag(),
+            c.name,
+            c.meaning,
+            c.default
+        ));
+        let width = c.options.iter().map(|o| o.0.len()).max().unwrap_or(0);
+        for (name, about) in c.options {
+            out.push_str(&format!("    {name:<width$}  {about}\n"));
+        }
+    }
+    out
+}
+
+/// The choice parameters as JSON, as the Python package's `params()` gives
+/// them: `[{name, meaning, options: [{name, about}], default, flag}]`.
+fn choices_json(model: &ModelInfo) -> Vec<serde_json::Value> {
+    model
+        .choices
+        .iter()
+        .map(|c| {
+            let options: Vec<serde_json::Value> = c
+                .options
+                .iter()
+                .map(|(name, about)| serde_json::json!({ "name": name, "about": about }))
+                .collect();
+            serde_json::json!({
+                "name": c.name,
+                "meaning": c.meaning,
+                "options": options,
+                "default": c.default,
+                "flag": c.flag(),
+            })
+        })
+        .collect()
 }
 
 fn json(model: &ModelInfo) -> serde_json::Value {
@@ -83,7 +130,12 @@ fn json(model: &ModelInfo) -> serde_json::Value {
             })
         })
         .collect();
-    serde_json::json!({ "model": model.name, "about": model.about, "parameters": parameters })
+    serde_json::json!({
+        "model": model.name,
+        "about": model.about,
+        "parameters": parameters,
+        "choices": choices_json(model),
+    })
 }
 
 pub fn run(a: ParamsArgs) -> Result<()> {

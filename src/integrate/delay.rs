@@ -370,7 +370,10 @@ impl<'a, S: System> DelayRun<'a, S> {
         let mut limit = t_limit;
         while self.next_breaking_point <= BREAKING_POINTS {
             let b = t0 + self.next_breaking_point as f64 * delay;
-            if b > self.stepper.t() {
+            // A step aimed at b may end a few ulps short of it (t + (b − t)
+            // rounds): that breaking point is reached, not one more step away.
+            let t = self.stepper.t();
+            if b > t + 8.0 * f64::EPSILON * t.abs().max(1.0) {
                 limit = limit.min(b);
                 break;
             }

@@ -160,6 +160,7 @@ impl DuffingParameters {
     pub fn hybrid(&self) -> Result<DuffingHybrid> {
         self.validate_ranges()?;
         super::parts::refuse_exact_delay(self)?;
+        super::parts::refuse_unstable_hybrid(self)?;
         DuffingHybrid::new(self.reference()?, self.interface()?, self.csi)
     }
 }

@@ -328,6 +328,11 @@ impl<P: ComputedPiece> ExactDelayHybrid<P> {
             + self.output_input[0] * delayed_reference
     }
 
+    /// `U`: the weights of the state in the reference `r = U·x`.
+    pub fn reference_weights(&self) -> &[f64] {
+        &self.reference
+    }
+
     /// The reference `r = U·x`.
     pub fn reference(&self, x: &[f64]) -> f64 {
         Self::dot(&self.reference, x)
@@ -450,7 +455,7 @@ impl<P: ComputedPiece> System for ExactDelayHybrid<P> {
 /// A split system whose hybrid can run with the exact delay.
 pub trait ExactDelayModel: crate::models::SplitSystem {
     /// Its computed piece.
-    type Piece: ComputedPiece + Send;
+    type Piece: ComputedPiece + Clone + Send + Sync;
 
     /// Whether the parameters ask for the exact delay (`delay_model = exact`, `τd > 0`).
     fn wants_exact_delay(&self) -> bool {
@@ -469,6 +474,7 @@ impl ExactDelayModel for crate::models::Parameters {
     type Piece = PendulumPiece;
     fn exact_delay_hybrid(&self) -> Result<ExactDelayHybrid<PendulumPiece>> {
         self.reference()?;
+        crate::models::parts::refuse_unstable_hybrid(self)?;
         let split = self.interface()?.delay_split();
         ExactDelayHybrid::new(
             PendulumPiece::new(self.l_c, self.gamma, self.forcing()),
@@ -502,86 +508,6 @@ impl ExactDelayModel for crate::models::DuffingParameters {
         };
         ExactDelayHybrid::new(piece, &split)
     }
-}
-
-/// Integrate `model`'s exact-delay hybrid from rest at `(x0, v0)` and sample
-/// `(xc, xc′, xp, xp′)` at `times` (row after row).
-///
-/// # Errors
-/// As [`ExactDelayModel::exact_delay_hybrid`]; [`Error::InvalidParameter`]
-/// when `τd` exceeds the run's horizon; integration failures.
-pub fn sample_exact_delay<M: ExactDelayModel>(
-    model: &M,
-    (x0, v0): (f64, f64),
-    times: &[f64],
-    solver: crate::integrate::Solver,
-    tolerances: crate::integrate::Tolerances,
-) -> Result<crate::integrate::Trajectory> {
-    use crate::integrate::delay::{DelayRun, DelayedSystem, InitialHistory};
-    let hybrid = model.exact_delay_hybrid()?;
-    let horizon = times.last().copied().unwrap_or(0.0) - times.first().copied().unwrap_or(0.0);
-    if hybrid.delay() > horizon {
-        return Err(Error::invalid(
-            "delay",
-            crate::models::registry::short(hybrid.delay()),
-            format!(
-                "at most the run's horizon {} with --delay-model exact",
-                crate::models::registry::short(horizon)
-            ),
-        ));
-    }
-    let x_start = hybrid.rest_state(x0, v0);
-    let t0 = times.first().copied().unwrap_or(0.0);
-    let (delay, coupling) = (hybrid.delay(), hybrid.coupling());
-    let dde = DelayedSystem::new(
-        hybrid,
-        delay,
-        coupling,
-        t0,
-        InitialHistory::Constant(x_start.clone()),
-    )?;
-    let hybrid = dde.inner();
-    let options = crate::integrate::StepperOptions {
-        tolerances,
-        ..crate::integrate::StepperOptions::default()
-    };
-    let mut run = DelayRun::new(&dde, solver, &x_start, options)?;
-    let mut y = Vec::with_capacity(4 * times.len());
-    let mut row = Vec::with_capacity(hybrid.dim());
-    for &t in times {
-        row.clear();
-        run.sample(&[t], &mut row)?;
-        // The delayed reference at t, from the (constant or stored) history:
-        // r(t − τd) for xp′.
-        let w = delayed_reference(&dde, hybrid, t);
-        y.extend_from_slice(&[
-            row[0],
-            row[1],
-            hybrid.physical_position(&row),
-            hybrid.physical_velocity(&row, w),
-        ]);
-    }
-    Ok(crate::integrate::Trajectory {
-        t: times.to_vec(),
-        y,
-        dim: 4,
-        stats: run.stats(),
-    })
-}
-
-/// `r(t − τd) = U·x(t − τd)` read from the DDE's stored history.
-fn delayed_reference<P: ComputedPiece>(
-    dde: &crate::integrate::delay::DelayedSystem<ExactDelayHybrid<P>>,
-    hybrid: &ExactDelayHybrid<P>,
-    t: f64,
-) -> f64 {
-    hybrid
-        .reference
-        .iter()
-        .enumerate()
-        .filter(|(_, &u)| u != 0.0)
-        .map(|(j, &u)| u * dde.history_component(j, t - hybrid.delay()))
-        .sum()
 }
 
 #[cfg(test)]
@@ -668,83 +594,5 @@ mod tests {
         assert!(d1 > 0.0 && d1 < 0.05, "{d1}");
         let ratio = d1 / d2;
         assert!((ratio - 2.0).abs() < 0.1, "{d1:e} / {d2:e} = {ratio}");
-    }
-
-    /// The exact delay and its Padé approximant (the ODE hybrid of the
-    /// interface parts) give the same trajectory to 1e-5 over τ ∈ [50, 100]
-    /// (after their different starts have decayed) at μ̄ = 0.7, τd = 0.02.
-    ///
-    /// With the computed piece the heavier one, `Lc = 0.9` (`B/A = 0.37`,
-    /// `hybridsim interface --l-c 0.9` finds no critical delay). At the
-    /// paper's `Lc = 0.6` the physical piece's inertia dominates (`B/A = 3.6`)
-    /// and the hybrid is unstable for any `τd` above 1.1·10⁻³ (`hybridsim
-    /// interface --delay 0.02`), whichever way the delay is modelled: there
-    /// is no trajectory to compare.
-    #[test]
-    fn the_exact_delay_and_its_pade_approximant_agree() {
-        let mut p = Parameters {
-            mu_bar: 0.7,
-            l_c: 0.9,
-            ..Parameters::default()
-        };
-        p.set("delay", 0.02).unwrap();
-        p.set("pade_order", 8.0).unwrap();
-        let times: Vec<f64> = (0..=1000).map(|k| 0.1 * k as f64).collect();
-        let tolerances = Tolerances {
-            rtol: 1e-9,
-            atol: 1e-9,
-        };
-        let ode = p.hybrid().unwrap();
-        let options = StepperOptions {
-            tolerances,
-            ..StepperOptions::default()
-        };
-        let y0 = ode.rigid_start(0.0, 0.0);
-        let mut stepper = make_stepper(Solver::Stiff, &ode, 0.0, &y0, &[], options).unwrap();
-        let pade = sample_at(stepper.as_mut(), &times).unwrap();
-        p.set_choice("delay_model", "exact").unwrap();
-        assert!(p.wants_exact_delay());
-        let exact = sample_exact_delay(&p, (0.0, 0.0), &times, Solver::Stiff, tolerances).unwrap();
-        // The two start differently: the ODE hybrid's rigid start puts the
-        // Padé states where they would be had θp always followed θc; the
-        // delay equation starts from a history at rest. The difference
-        // decays with the interface's slowest pole (−0.27), to ~1e-8 by
-        // τ = 50, so the trajectories are compared over τ ∈ [50, 100].
-        let settled = times.iter().position(|&t| t >= 50.0).unwrap();
-        let worst = (settled..times.len())
-            .map(|i| {
-                let (e, q) = (exact.sample(i), pade.sample(i));
-                (0..4).map(|c| (e[c] - q[c]).abs()).fold(0.0, f64::max)
-            })
-            .fold(0.0, f64::max);
-        assert!(worst < 1e-5, "max difference {worst:e}");
-        // The delay is felt: without it the trajectory differs far more.
-        p.set("delay", 0.0).unwrap();
-        p.set_choice("delay_model", "pade").unwrap();
-        let plain = p.hybrid().unwrap();
-        let y0 = plain.rigid_start(0.0, 0.0);
-        let mut stepper = make_stepper(Solver::Stiff, &plain, 0.0, &y0, &[], options).unwrap();
-        let none = sample_at(stepper.as_mut(), &times).unwrap();
-        let effect = (settled..times.len())
-            .map(|i| (none.sample(i)[2] - exact.sample(i)[2]).abs())
-            .fold(0.0, f64::max);
-        assert!(effect > 100.0 * worst, "delay effect {effect:e}");
-    }
-
-    #[test]
-    fn a_delay_beyond_the_horizon_is_refused() {
-        let mut p = Parameters::default();
-        p.set("delay", 2.0).unwrap();
-        p.set_choice("delay_model", "exact").unwrap();
-        let e = sample_exact_delay(
-            &p,
-            (0.0, 0.0),
-            &[0.0, 1.0],
-            Solver::Stiff,
-            Tolerances::default(),
-        )
-        .unwrap_err()
-        .to_string();
-        assert!(e.contains("horizon"), "{e}");
     }
 }

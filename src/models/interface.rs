@@ -144,6 +144,21 @@ impl Polynomial {
         z
     }
 
+    /// The derivative `Σ i a_i s^{i−1}`.
+    pub fn derivative(&self) -> Polynomial {
+        if self.coefficients.len() <= 1 {
+            return Polynomial::new(vec![0.0]);
+        }
+        Polynomial::new(
+            self.coefficients
+                .iter()
+                .enumerate()
+                .skip(1)
+                .map(|(i, a)| i as f64 * a)
+                .collect(),
+        )
+    }
+
     /// Whether all roots lie in the open left half-plane, by the Routh–Hurwitz
     /// criterion (exact sign test on the Routh array; no root finding).
     pub fn is_hurwitz(&self) -> bool {
@@ -586,6 +601,145 @@ pub struct Interface {
     pub d_p: Polynomial,
 }
 
+/// A loop with a pure delay, characteristic equation `D(s) + N(s) e^{−sτ} = 0`
+/// (`N/D = L0`, the loop without the delay, strictly proper: a retarded equation).
+///
+/// Its roots cross the imaginary axis only at the gain crossovers `ω_i` of
+/// `L0` (`|L0(iω_i)| = 1`), at the delays `τ_{i,k} = (φ_i + 2πk)/ω_i`,
+/// `φ_i = π + arg L0(iω_i) ∈ [0, 2π)`, a conjugate pair each time, moving
+/// right where `|L0|` falls through 1 with rising `ω` and left where it
+/// rises (Cooke & van den Driessche, J. Math. Anal. Appl. 86 (1982) 592;
+/// Hale & Verduyn Lunel 1993, §5.2). So the number of roots with `Re s > 0`
+/// at delay `τ` is that of `D + N` plus `±2` per crossing below `τ`.
+#[derive(Debug, Clone, PartialEq)]
+pub struct DelayedLoop {
+    /// `D(s)`.
+    pub d: Polynomial,
+    /// `N(s)`, of lower degree than `D`.
+    pub n: Polynomial,
+}
+
+/// Where [`DelayedLoop`] looks for gain crossovers: `ω ∈ [10⁻⁴, 10⁶]`,
+/// 200 points per decade, each bracket refined by bisection.
+const CROSSOVER_SCAN: (f64, f64, usize) = (1e-4, 1e6, 200);
+
+impl DelayedLoop {
+    fn l0(&self, omega: f64) -> Complex64 {
+        let s = Complex64::new(0.0, omega);
+        self.n.eval(s) / self.d.eval(s)
+    }
+
+    /// The gain crossovers `ω_i`, each with `φ_i` and whether the crossing
+    /// destabilises (`|L0|` falling through 1).
+    fn crossings(&self) -> Vec<(f64, f64, bool)> {
+        let (lo, hi, per_decade) = CROSSOVER_SCAN;
+        let count = ((hi / lo).log10() * per_decade as f64) as usize + 1;
+        let grid: Vec<f64> = (0..count)
+            .map(|k| lo * (hi / lo).powf(k as f64 / (count - 1) as f64))
+            .collect();
+        let log_gain = |w: f64| self.l0(w).norm().ln();
+        let mut out = Vec::new();
+        for pair in grid.windows(2) {
+            let (fa, fb) = (log_gain(pair[0]), log_gain(pair[1]));
+            if !(fa.is_finite() && fb.is_finite()) || (fa < 0.0) == (fb < 0.0) {
+                continue;
+            }
+            let (mut a, mut b) = (pair[0], pair[1]);
+            for _ in 0..60 {
+                let mid = 0.5 * (a + b);
+                if (log_gain(mid) < 0.0) == (fa < 0.0) {
+                    a = mid;
+                } else {
+                    b = mid;
+                }
+            }
+            let w = 0.5 * (a + b);
+            let phi = (std::f64::consts::PI + self.l0(w).arg()).rem_euclid(std::f64::consts::TAU);
+            out.push((w, phi, fb < fa));
+        }
+        out
+    }
+
+    /// The smallest delay at which a root crosses into the right half-plane
+    /// from a stable delay-free loop (`0` when `D + N` is not Hurwitz or
+    /// `|L0(i∞)| ≥ 1`; `None` when no delay destabilises it).
+    pub fn critical_delay(&self) -> Option<f64> {
+        let (_, hi, _) = CROSSOVER_SCAN;
+        if !self.d.add(&self.n).is_hurwitz() || self.l0(hi).norm() >= 1.0 {
+            return Some(0.0);
+        }
+        self.crossings()
+            .into_iter()
+            .map(|(w, phi, _)| phi / w)
+            .min_by(f64::total_cmp)
+    }
+
+    /// A root with `Re s > 0` at delay `τ`, if there is one: counted as in
+    /// the type's docs, then continued in `τ` (predictor `ds/dτ = −f_τ/f_s`,
+    /// Newton corrector) from the delay-free root or the crossing it came
+    /// from; `NaN` if the continuation fails.
+    pub fn unstable_root(&self, tau: f64) -> Option<Complex64> {
+        let (_, hi, _) = CROSSOVER_SCAN;
+        let free = self.d.add(&self.n);
+        let free_roots = free.roots();
+        let mut unstable = free_roots.iter().filter(|z| z.re > 0.0).count() as i64;
+        let mut start = free_roots
+            .first()
+            .copied()
+            .filter(|z| z.re > 0.0)
+            .map(|z| (z, 0.0));
+        if self.l0(hi).norm() >= 1.0 {
+            return Some(Complex64::new(f64::NAN, f64::NAN));
+        }
+        for (w, phi, destabilising) in self.crossings() {
+            let mut k = 0.0;
+            while (phi + std::f64::consts::TAU * k) / w < tau {
+                let at = (phi + std::f64::consts::TAU * k) / w;
+                if destabilising {
+                    unstable += 2;
+                    if start.is_none_or(|(_, t)| at < t) {
+                        start = Some((Complex64::new(0.0, w), at));
+                    }
+                } else {
+                    unstable -= 2;
+                }
+                k += 1.0;
+            }
+        }
+        if unstable <= 0 {
+            return None;
+        }
+        let (s0, t0) = start.unwrap_or((Complex64::new(f64::NAN, f64::NAN), tau));
+        Some(self.continue_root(s0, t0, tau))
+    }
+
+    /// Follow the root `s0` of `f(s, τ) = D(s) + N(s) e^{−sτ}` at `τ = t0` to `τ = t1`.
+    fn continue_root(&self, s0: Complex64, t0: f64, t1: f64) -> Complex64 {
+        let (dd, dn) = (self.d.derivative(), self.n.derivative());
+        let parts = |s: Complex64, t: f64| {
+            let e = (-s * t).exp();
+            let n = self.n.eval(s);
+            let f = self.d.eval(s) + n * e;
+            let f_s = dd.eval(s) + (dn.eval(s) - t * n) * e;
+            let f_t = -s * n * e;
+            (f, f_s, f_t)
+        };
+        let (mut s, mut t) = (s0, t0);
+        while t < t1 && s.is_finite() {
+            // Steps small against the root's own time scale 1/|s|.
+            let h = (t1 - t).min(0.02 / s.norm().max(1.0));
+            let (_, f_s, f_t) = parts(s, t);
+            s -= h * f_t / f_s;
+            t += h;
+            for _ in 0..4 {
+                let (f, f_s, _) = parts(s, t);
+                s -= f / f_s;
+            }
+        }
+        s
+    }
+}
+
 /// Magnitude and phase error of the interface at one frequency (paper Section 4.4).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize)]
 pub struct InterfaceError {
@@ -809,6 +963,83 @@ impl Interface {
             servo: self.servo_closed_loop(),
             delay: self.delay.tau,
         }
+    }
+
+    /// The loop `1 + K(s) e^{−sτd} T0(s) P(s) = 0` of this interface and a
+    /// physical piece's feedback `P`, as `D(s) + N(s) e^{−sτd}`
+    /// (`D = DP Dk Dp0`, `N = NP Nk Nc0`), the delay kept apart.
+    pub fn delayed_loop(&self, physical: &TransferFunction) -> DelayedLoop {
+        let k = self.compensator.transfer_function();
+        let t0 = self.servo_closed_loop();
+        DelayedLoop {
+            d: physical.den.mul(&k.den).mul(&t0.den),
+            n: physical.num.mul(&k.num).mul(&t0.num),
+        }
+    }
+
+    /// Refuse a hybrid that diverges whatever its state: the loop of this
+    /// interface and the physical piece's **state-independent** feedback
+    /// `P∞(s)` (for the pendulum its inertia and damping, gravity dropped:
+    /// [`SplitSystem::inertial_loop`](super::SplitSystem::inertial_loop)).
+    ///
+    /// The hybrid is `ẋ = L x + σ q(τ, x)` with `q` (gravity, forcing)
+    /// bounded, and `det(sI − L) ∝ s · (D∞ Dp + N∞ Dc)` for `P∞ = N∞/D∞`:
+    /// the characteristic equation `1 + T(s) P∞(s) = 0`. A root with
+    /// `Re s > 0` is an unstable mode of `L` that a bounded `q` cannot hold
+    /// (its amplitude `c` obeys `ċ = s c + O(1)`, so it grows once past
+    /// `O(1)/Re s`): every start diverges, except a set of measure zero.
+    /// A root of the linearisation *with* gravity (at rest, `P(s)`,
+    /// [`hybridsim interface`'s `hybrid_stable`]) is not decisive: gravity's
+    /// sign turns with the state, and a low-frequency instability at rest
+    /// may end on a bounded orbit. The delay instability of a heavy
+    /// specimen (`B/A > 1`) is a high-frequency one (`ω ≈ 1730` for the
+    /// paper's interface) where gravity does not matter, so the two agree on it.
+    ///
+    /// The delay as modelled: the Padé model's `T` is rational (`Dc`, `Dp`
+    /// carry the approximant) and Routh–Hurwitz decides; the exact delay's
+    /// `D(s) + N(s) e^{−sτd} = 0` (`D = D∞ Dk Dp0`, `N = N∞ Nk Nc0`) by
+    /// counting root crossings ([`DelayedLoop`]).
+    ///
+    /// # Errors
+    /// [`Error::UnstableHybrid`] naming the pole (the rightmost root of the
+    /// Padé polynomial; for the exact delay the root continued from where it
+    /// crossed the imaginary axis) and the critical delay of the delay-free loop.
+    pub fn refuse_unstable_loop(&self, inertial: &TransferFunction) -> Result<()> {
+        let delayed = self.delayed_loop(inertial);
+        let tau = self.delay.tau;
+        let (pole, model) = match self.delay.model {
+            DelayModel::Exact if tau > 0.0 => (delayed.unstable_root(tau), "exact".to_string()),
+            _ => {
+                let characteristic = inertial
+                    .den
+                    .mul(&self.d_p)
+                    .add(&inertial.num.mul(&self.d_c));
+                let pole = (!characteristic.is_hurwitz())
+                    .then(|| characteristic.roots().first().copied())
+                    .flatten();
+                let model = if tau > 0.0 {
+                    format!("Padé order {}", self.delay.pade_order)
+                } else {
+                    "none".to_string()
+                };
+                (pole, model)
+            }
+        };
+        let Some(pole) = pole else {
+            return Ok(());
+        };
+        let critical = match delayed.critical_delay() {
+            None => "none".to_string(),
+            Some(c) if c == 0.0 => "0 (unstable without delay)".to_string(),
+            Some(c) => short(round_significant(c, 6)),
+        };
+        Err(Error::UnstableHybrid {
+            equation: "1 + T(s) P(s) = 0 (the interface and the physical piece's inertia, linearised without gravity)".to_string(),
+            pole: complex_short(pole),
+            delay: short(tau),
+            model,
+            critical_delay: critical,
+        })
     }
 
     /// Controller and actuator in their coprime forms at the origin.
@@ -1222,5 +1453,84 @@ mod tests {
         .unwrap();
         assert_eq!(i.d_c.degree(), 2);
         assert_eq!(i.order(), 3);
+    }
+
+    /// `ẋ = −a x − K x(t − τ)` (`D = s + a`, `N = K`) is stable exactly for
+    /// `τ < arccos(−a/K)/√(K² − a²)` (Hayes 1950); past it the continued root
+    /// solves the characteristic equation, in the right half-plane.
+    #[test]
+    fn a_delayed_first_order_loop_has_hayes_critical_delay_and_a_root_past_it() {
+        for (k, a) in [(2.0, 1.0), (10.0, 0.5), (1.5, -0.5)] {
+            let l = DelayedLoop {
+                d: Polynomial::new(vec![a, 1.0]),
+                n: Polynomial::new(vec![k]),
+            };
+            let closed = (-a / k).acos() / (k * k - a * a).sqrt();
+            let tau = l.critical_delay().unwrap();
+            assert!((tau - closed).abs() < 1e-9 * closed, "{tau} vs {closed}");
+            assert_eq!(l.unstable_root(0.99 * closed), None);
+            for factor in [1.01, 1.5, 4.0] {
+                let t = factor * closed;
+                let s = l.unstable_root(t).unwrap();
+                let f = Complex64::new(a, 0.0) + s + k * (-s * t).exp();
+                assert!(
+                    s.re > 0.0 && f.norm() < 1e-10 * k,
+                    "τ = {t}: s = {s}, f = {f}"
+                );
+            }
+        }
+        // Unstable without delay (a < −K): the root continues from τ = 0.
+        let l = DelayedLoop {
+            d: Polynomial::new(vec![-3.0, 1.0]),
+            n: Polynomial::new(vec![1.0]),
+        };
+        assert_eq!(l.critical_delay(), Some(0.0));
+        let s = l.unstable_root(0.3).unwrap();
+        let f = s - 3.0 + (-s * 0.3).exp();
+        assert!(s.re > 0.0 && f.norm() < 1e-10, "{s} {f}");
+    }
+
+    /// The paper's pendulum (`B/A = 3.6`): the hybrid is refused past the
+    /// critical delay of the loop with its inertia (`hybridsim interface`:
+    /// 1.086·10⁻³; gravity does not move it at the crossover ω ≈ 1730), in
+    /// either delay model, and runs below it.
+    #[test]
+    fn the_paper_pendulum_is_refused_past_its_critical_delay() {
+        use crate::models::{Parameters, SplitSystem};
+        let inertial = Parameters::default().inertial_loop().unwrap();
+        let with = |delay: f64, model: &str| {
+            let mut p = Parameters::default();
+            p.set("delay", delay).unwrap();
+            p.set_choice("delay_model", model).unwrap();
+            p.interface().unwrap().refuse_unstable_loop(&inertial)
+        };
+        for model in ["pade", "exact"] {
+            assert!(with(0.0, model).is_ok());
+            assert!(with(1.0e-3, model).is_ok(), "{model}");
+            for delay in [1.2e-3, 0.02, 0.05] {
+                let e = with(delay, model).unwrap_err();
+                let Error::UnstableHybrid {
+                    ref pole,
+                    ref critical_delay,
+                    ..
+                } = e
+                else {
+                    panic!("{e}");
+                };
+                assert_eq!(critical_delay, "0.00108633", "{e}");
+                assert!(!pole.starts_with('-') && !pole.contains("NaN"), "{e}");
+                assert!(!e.to_string().contains('\n'));
+            }
+        }
+        // The computed piece the heavier (Lc = 0.9): no critical delay.
+        let mut p = Parameters {
+            l_c: 0.9,
+            ..Parameters::default()
+        };
+        p.set("delay", 0.05).unwrap();
+        let l = p.inertial_loop().unwrap();
+        assert!(p.interface().unwrap().refuse_unstable_loop(&l).is_ok());
+        p.set_choice("delay_model", "exact").unwrap();
+        assert!(p.interface().unwrap().refuse_unstable_loop(&l).is_ok());
     }
 }

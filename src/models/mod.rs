@@ -19,7 +19,7 @@ pub use duffing::{DuffingHybrid, DuffingParameters, DuffingReference};
 pub use forcing::Forcing;
 pub use hybrid::HybridPendulum;
 pub use interface::{
-    Actuator, Compensator, Controller, Delay, DelaySplit, Interface, InterfaceError,
+    Actuator, Compensator, Controller, Delay, DelaySplit, DelayedLoop, Interface, InterfaceError,
     InterfaceParts, Polynomial, TransferFunction,
 };
 pub use lorenz::Lorenz;

@@ -98,6 +98,7 @@ impl Parameters {
     pub fn hybrid(&self) -> Result<HybridPendulum> {
         self.validate()?;
         super::parts::refuse_exact_delay(self)?;
+        super::parts::refuse_unstable_hybrid(self)?;
         HybridPendulum::new(self.l_c, self.gamma, self.forcing(), self.interface()?)
     }
 }
@@ -134,6 +135,18 @@ impl SplitSystem for Parameters {
         Some(super::TransferFunction {
             num: super::Polynomial::new(vec![l_p * l_c + l_p * l_p / 2.0, 0.0, b]),
             den: super::Polynomial::new(vec![l_c * l_c / 2.0, self.gamma, a]),
+        })
+    }
+    /// [`physical_loop`](SplitSystem::physical_loop) without gravity (`g_c =
+    /// g_p = 0`, the only state-dependent terms: `sin θ` linearised), the
+    /// common `s` cancelled: `P∞(s) = B s/(A s + γ)`, `→ B/A` at high frequency.
+    fn inertial_loop(&self) -> Option<super::TransferFunction> {
+        let (l_c, l_p) = (self.l_c, 1.0 - self.l_c);
+        let a = l_c.powi(3) / 3.0;
+        let b = l_p.powi(3) / 3.0 + l_c * l_p;
+        Some(super::TransferFunction {
+            num: super::Polynomial::new(vec![0.0, b]),
+            den: super::Polynomial::new(vec![self.gamma, a]),
         })
     }
     /// Reference `(θ, θ′)`; hybrid `(θc, θc′)` and `(θp, θp′)`; Eq. (27)'s

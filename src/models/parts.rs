@@ -97,6 +97,20 @@ pub fn refuse_exact_delay<P: ParameterSet>(p: &P) -> Result<()> {
     Ok(())
 }
 
+/// Refuse a hybrid that diverges whatever its state
+/// ([`Interface::refuse_unstable_loop`](super::Interface::refuse_unstable_loop)
+/// on the model's [`inertial_loop`](super::SplitSystem::inertial_loop)); a
+/// model without one is not checked.
+///
+/// # Errors
+/// [`Error::UnstableHybrid`]; as the model's `interface()`.
+pub fn refuse_unstable_hybrid<M: super::SplitSystem>(m: &M) -> Result<()> {
+    match m.inertial_loop() {
+        Some(p) => m.interface()?.refuse_unstable_loop(&p),
+        None => Ok(()),
+    }
+}
+
 /// The diagonal `[K/K]` Padé approximant of `e^{−s τ}`:
 /// `P_K(−s τ)/P_K(s τ)`, `P_K(x) = Σ_{j=0}^{K} (2K − j)! K! / ((2K)! j! (K − j)!) x^j`
 /// (Baker & Graves-Morris, *Padé Approximants*, 2nd ed., §1.2; Golub & Van

@@ -128,6 +128,15 @@ pub trait SplitSystem:
         None
     }
 
+    /// The part of [`SplitSystem::physical_loop`] that holds for every state
+    /// (the pendulum's: inertia and damping, gravity dropped), `P∞(s)`: an
+    /// unstable `1 + T(s) P∞(s)` diverges from almost every start and is
+    /// refused before integration ([`Interface::refuse_unstable_loop`]).
+    /// `None` where the pieces' coupling is state-dependent only.
+    fn inertial_loop(&self) -> Option<super::TransferFunction> {
+        None
+    }
+
     /// The forcing frequency `Ω` (sections are stroboscopic at `2π/Ω`).
     fn forcing_frequency(&self) -> f64;
 

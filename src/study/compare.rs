@@ -13,9 +13,10 @@ use crate::analysis::{
 };
 use crate::error::{Error, Result};
 use crate::integrate::{Solver, Tolerances};
+use crate::models::exact_delay::ExactDelayModel;
 use crate::models::registry::{approx, short};
 use crate::models::{Coordinate, InterfaceError, Piece, SplitLayout, SplitSystem};
-use crate::study::simulate::{run_system, InitialState};
+use crate::study::simulate::{run_system, sample_exact_delay, InitialState};
 use crate::system::System;
 use serde::{Deserialize, Serialize};
 
@@ -672,6 +673,334 @@ pub fn compare<M: SplitSystem>(
         verdict,
         interface_error,
         tracking,
+    })
+}
+
+/// What [`compare_exact_delay`] measures on the exact-delay hybrid (a DDE):
+/// its largest Lyapunov exponent by the tangent DDE
+/// ([`delay_lambda1`](crate::integrate::delay::delay_lambda1)), and the
+/// stroboscopic section of the pieces' `(xc, xc′, xp, xp′)` (the DDE's state
+/// is a function over one delay window; the section is of what the pieces
+/// do), its classification and correlation exponent as [`analyse_system`]
+/// computes them. Key names are [`SystemReport`]'s where they mean the same;
+/// a DDE has no finite spectrum here, so no Lyapunov dimension.
+#[derive(Debug, Clone, Serialize)]
+pub struct DelayedSystemReport {
+    /// `[λ1]`.
+    pub exponents: Vec<f64>,
+    /// `[σ(λ1)]`, from the block means.
+    pub exponents_stderr: Vec<f64>,
+    /// λ1 per block.
+    pub lambda1_blocks: Vec<f64>,
+    /// As [`SystemReport::correlation_exponent`].
+    pub correlation_exponent: Option<f64>,
+    /// As [`SystemReport::correlation_exponent_uncertainty`].
+    pub correlation_exponent_uncertainty: Option<f64>,
+    /// As [`SystemReport::correlation_exponent_window_range`].
+    pub correlation_exponent_window_range: Option<[f64; 2]>,
+    /// As [`SystemReport::correlation_exponent_total_uncertainty`].
+    pub correlation_exponent_total_uncertainty: Option<f64>,
+    /// As [`SystemReport::correlation_exponent_narrow_window`].
+    pub correlation_exponent_narrow_window: bool,
+    /// Periodic, chaotic or undetermined.
+    pub classification: RegimeKind,
+    /// Period in forcing periods if periodic.
+    pub period: Option<usize>,
+    /// Mean angular velocity of the computed piece (angles only).
+    pub rotation: Option<f64>,
+    /// Section points used.
+    pub section_points: usize,
+    /// The history's constant state (at rest at `(θ0, θ0′)`).
+    pub initial_state: Vec<f64>,
+    /// Full details of the classification.
+    pub classification_detail: Classification,
+    /// Correlation-exponent details, projection.
+    pub correlation: CorrelationExponent,
+    /// The section's (xc, xc′) projection (xc wrapped for an angle).
+    #[serde(skip)]
+    pub section: Vec<(f64, f64)>,
+}
+
+/// Result of [`compare_exact_delay`]: [`Comparison`]'s keys, the hybrid a [`DelayedSystemReport`].
+#[derive(Debug, Clone, Serialize)]
+pub struct ExactDelayComparison<M> {
+    /// Parameters used.
+    pub parameters: M,
+    /// Settings used.
+    pub settings: CompareSettings,
+    /// The reference system.
+    pub reference: SystemReport,
+    /// The exact-delay hybrid.
+    pub hybrid: DelayedSystemReport,
+    /// Errors between them (`lyapunov_dimension` always `null`: see [`DelayedSystemReport`]).
+    pub errors: ComparisonErrors,
+    /// Their standard errors.
+    pub errors_stderr: ComparisonErrorsStderr,
+    /// Which of the paper's cases this is.
+    pub case: ComparisonCase,
+    /// What the paper says is meaningful for this case.
+    pub verdict: &'static str,
+    /// Interface magnitude and phase error at Ω (the delay exact).
+    pub interface_error: InterfaceError,
+    /// J1–J3 of the hybrid over `[0, l2_time]`.
+    pub tracking: TrackingIndicators,
+}
+
+/// [`compare`] with the hybrid's delay exact (`delay_model = exact`): the
+/// hybrid is the DDE of [`ExactDelayModel`], integrated by the method of
+/// steps from rest at `(θ0, θ0′)` (its history); the reference as in [`compare`].
+///
+/// # Errors
+/// As [`compare`]; [`Error::InvalidParameter`] for an explicit hybrid initial
+/// state or a delay beyond the run's horizon; [`Error::UnstableHybrid`].
+pub fn compare_exact_delay<M: SplitSystem + ExactDelayModel>(
+    parameters: &M,
+    settings: &CompareSettings,
+    progress: CompareProgress<'_>,
+) -> Result<ExactDelayComparison<M>> {
+    use crate::integrate::delay::{delay_lambda1, DelayLyapunovSettings};
+    let layout = parameters.layout();
+    parameters.validate_ranges()?;
+    settings.validate()?;
+    if settings.initial.hybrid.is_some() {
+        return Err(Error::invalid(
+            "hybrid initial state",
+            "given",
+            "none with --delay-model exact (its hybrid starts from rest at theta0, omega0)",
+        ));
+    }
+    let reference = parameters.reference()?;
+    let hybrid = parameters.exact_delay_hybrid()?;
+    let start = (settings.initial.theta0, settings.initial.omega0);
+    let x0 = hybrid.rest_state(start.0, start.1);
+    let period = std::f64::consts::TAU / parameters.forcing_frequency();
+    let section_times = {
+        let first = (settings.transient / period).ceil() as usize;
+        let last = (settings.t_end / period * (1.0 + 1e-12)).floor() as usize;
+        let mut t = vec![0.0];
+        t.extend((first.max(1)..=last).map(|k| k as f64 * period));
+        t
+    };
+    let count = (settings.l2_time / settings.l2_dt).round() as usize;
+    let l2_times: Vec<f64> = (0..=count)
+        .map(|k| settings.l2_time * k as f64 / count as f64)
+        .collect();
+    let horizon = settings.t_end.min(settings.l2_time);
+    if hybrid.delay() > horizon {
+        return Err(Error::invalid(
+            "delay",
+            short(hybrid.delay()),
+            format!(
+                "at most the run's horizon {} with --delay-model exact",
+                short(horizon)
+            ),
+        ));
+    }
+    let lyapunov = DelayLyapunovSettings {
+        solver: settings.solver,
+        tolerances: settings.tolerances,
+        transient: settings.transient,
+        t_end: settings.t_end,
+        renormalisation_interval: settings.renormalisation_interval,
+        blocks: settings.blocks,
+    };
+    let sample = |times: &[f64]| {
+        sample_exact_delay(
+            parameters,
+            start,
+            times,
+            settings.solver,
+            settings.tolerances,
+        )
+    };
+    let ((r, (lambda, section)), hybrid_l2) = rayon::join(
+        || {
+            rayon::join(
+                || {
+                    analyse_system(
+                        &reference,
+                        &settings.initial.reference(),
+                        layout.reference,
+                        layout.coordinate,
+                        settings,
+                        &mut |f| progress("reference", f),
+                    )
+                },
+                || {
+                    rayon::join(
+                        || {
+                            let l = delay_lambda1(
+                                hybrid.clone(),
+                                hybrid.delay(),
+                                &hybrid.coupling(),
+                                0.0,
+                                &x0,
+                                &lyapunov,
+                            );
+                            progress("hybrid", 1.0);
+                            l
+                        },
+                        || sample(&section_times),
+                    )
+                },
+            )
+        },
+        || sample(&l2_times),
+    );
+    let (reference_report, lambda, section, hybrid_l2) = (r?, lambda?, section?, hybrid_l2?);
+    let reference_l2 = run_system(
+        &reference,
+        &settings.initial.reference(),
+        &l2_times,
+        settings.solver,
+        settings.tolerances,
+    )?;
+    let (e2, e2h) = split_l2_errors(
+        &l2_times,
+        (&reference_l2.y, reference_l2.dim),
+        (&hybrid_l2.y, hybrid_l2.dim),
+        &layout,
+    )?;
+    let tracking = hybrid_tracking(&hybrid_l2, &layout, parameters.forcing_frequency())?;
+    let hybrid_report = delayed_section_report(
+        &section,
+        &layout,
+        LambdaEstimate {
+            value: lambda.value,
+            stderr: lambda.stderr,
+        },
+        period,
+        settings,
+    )?;
+    let hybrid_report = DelayedSystemReport {
+        lambda1_blocks: lambda.blocks,
+        initial_state: x0,
+        ..hybrid_report
+    };
+    let case = ComparisonCase::of(
+        reference_report.classification,
+        hybrid_report.classification,
+    );
+    let chaotic = case == ComparisonCase::ChaoticChaotic;
+    let (q, sq) = (
+        reference_report.exponents[0],
+        reference_report.exponents_stderr[0],
+    );
+    let (qh, sqh) = (
+        hybrid_report.exponents[0],
+        hybrid_report.exponents_stderr[0],
+    );
+    let nu = |v: Option<f64>, u: Option<f64>| v.zip(u);
+    let nus = nu(
+        reference_report.correlation_exponent,
+        reference_report.correlation_exponent_total_uncertainty,
+    )
+    .zip(nu(
+        hybrid_report.correlation_exponent,
+        hybrid_report.correlation_exponent_total_uncertainty,
+    ))
+    .filter(|_| chaotic);
+    let errors = ComparisonErrors {
+        lambda1: chaotic.then(|| relative_error(q, qh)),
+        lyapunov_dimension: None,
+        correlation_exponent: nus.map(|((a, _), (b, _))| relative_error(a, b)),
+        e2: e2.last().unwrap_or(f64::NAN),
+        e2h: e2h.last().unwrap_or(f64::NAN),
+    };
+    let errors_stderr = ComparisonErrorsStderr {
+        lambda1: chaotic.then(|| relative_error_stderr(q, sq, qh, sqh)),
+        lyapunov_dimension: None,
+        correlation_exponent: nus.map(|((a, sa), (b, sb))| relative_error_stderr(a, sa, b, sb)),
+        e2: None,
+        e2h: None,
+    };
+    let interface_error = parameters
+        .interface()?
+        .error_at(parameters.forcing_frequency());
+    Ok(ExactDelayComparison {
+        parameters: *parameters,
+        settings: settings.clone(),
+        reference: reference_report,
+        hybrid: hybrid_report,
+        errors,
+        errors_stderr,
+        case,
+        verdict: case.verdict(),
+        interface_error,
+        tracking,
+    })
+}
+
+/// Section, classification, rotation and ν of the exact-delay hybrid's
+/// samples `(xc, xc′, xp, xp′)` at `0` and the section times (the first row,
+/// `τ = 0`, is the start, not a section point unless the transient is 0).
+fn delayed_section_report(
+    samples: &crate::integrate::Trajectory,
+    layout: &SplitLayout,
+    lambda: LambdaEstimate,
+    period: f64,
+    settings: &CompareSettings,
+) -> Result<DelayedSystemReport> {
+    let skip = usize::from(settings.transient > 0.0);
+    let angles: Vec<usize> = match layout.coordinate {
+        Coordinate::Angle => vec![layout.computed.position, layout.physical.position],
+        Coordinate::Length => Vec::new(),
+    };
+    let times = &samples.t[skip..];
+    let unwrapped: Vec<&[f64]> = (skip..samples.t.len()).map(|i| samples.sample(i)).collect();
+    let wrapped: Vec<Vec<f64>> = unwrapped
+        .iter()
+        .map(|row| {
+            let mut r = row.to_vec();
+            for &a in &angles {
+                r[a] = crate::analysis::angle::wrap_angle(r[a]);
+            }
+            r
+        })
+        .collect();
+    let (a, v) = (layout.computed.position, layout.computed.velocity);
+    let projection: Vec<(f64, f64)> = wrapped.iter().map(|r| (r[a], r[v])).collect();
+    let points_2d: Vec<[f64; 2]> = projection.iter().map(|&(x, y)| [x, y]).collect();
+    let mut corr_settings = settings.correlation.clone();
+    corr_settings.periodic = match layout.coordinate {
+        Coordinate::Angle => vec![PeriodicComponent::angle(0)],
+        Coordinate::Length => Vec::new(),
+    };
+    let correlation = correlation_exponent(&points_2d, &corr_settings)?;
+    let mut classify_settings = settings.classify.clone();
+    classify_settings.angle_components = angles;
+    let classification = classify(&wrapped, Some(lambda), &classify_settings)?;
+    let rotation_value = match layout.coordinate {
+        Coordinate::Angle => {
+            let theta: Vec<f64> = unwrapped.iter().map(|r| r[a]).collect();
+            Some(rotation(times, &theta, std::f64::consts::TAU / period)?.mean_angular_velocity)
+        }
+        Coordinate::Length => None,
+    };
+    let period_n = classification.regime.period();
+    let periodic = period_n.is_some();
+    let fit = correlation.fit().filter(|_| !periodic);
+    let uncertainty = fit.map(|f| f.uncertainty);
+    let window_range = fit.map(|f| [f.window_exponent_min, f.window_exponent_max]);
+    Ok(DelayedSystemReport {
+        exponents: vec![lambda.value],
+        exponents_stderr: vec![lambda.stderr],
+        lambda1_blocks: Vec::new(),
+        correlation_exponent: if periodic { None } else { correlation.value() },
+        correlation_exponent_uncertainty: uncertainty,
+        correlation_exponent_window_range: window_range,
+        correlation_exponent_total_uncertainty: uncertainty
+            .zip(window_range)
+            .map(|(u, [lo, hi])| u.hypot(0.5 * (hi - lo))),
+        correlation_exponent_narrow_window: fit.is_some_and(|f| f.narrow_window),
+        classification: classification.regime.kind(),
+        period: period_n,
+        rotation: rotation_value,
+        section_points: times.len(),
+        initial_state: Vec::new(),
+        classification_detail: classification,
+        correlation,
+        section: projection,
     })
 }
 

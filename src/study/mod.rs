@@ -3,6 +3,7 @@
 pub mod basin;
 pub mod checkpoint;
 pub mod compare;
+pub mod delay_figure;
 pub mod design;
 pub mod journal;
 pub mod reproduce;

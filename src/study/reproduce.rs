@@ -104,6 +104,8 @@ pub struct Plan {
     pub showcase_basin: bool,
     /// The PID extension at `pid_mu`.
     pub pid: bool,
+    /// The delay figure (ours).
+    pub delay: bool,
 }
 
 impl Plan {
@@ -167,6 +169,9 @@ pub struct ReproduceSettings {
     pub k_d_values: Vec<f64>,
     /// μ̄ of the PID extension.
     pub pid_mu: f64,
+    /// Actuator delays of the delay figure (ours; `study::delay_figure`).
+    #[serde(default = "default_delay_values")]
+    pub delay_values: Vec<f64>,
     /// Figures to produce (`None`: all).
     pub only: Option<BTreeSet<String>>,
 }
@@ -204,6 +209,7 @@ impl Default for ReproduceSettings {
             showcase: ShowcaseSettings::default(),
             k_d_values: (0..=10).map(|i| f64::from(i) / 20.0).collect(),
             pid_mu: 1.2,
+            delay_values: default_delay_values(),
             only: None,
         }
     }
@@ -236,6 +242,7 @@ impl ReproduceSettings {
                 ..BasinSettings::default()
             },
             showcase: ShowcaseSettings::quick(),
+            delay_values: crate::study::delay_figure::delay_values(true),
             ..ReproduceSettings::default()
         }
     }
@@ -880,6 +887,10 @@ impl Reproduction {
     }
 }
 
+fn default_delay_values() -> Vec<f64> {
+    crate::study::delay_figure::delay_values(false)
+}
+
 /// Everything the reproduction computed (plain data; figures are built from it).
 #[derive(Debug, Clone, Serialize)]
 pub struct Reproduction {
@@ -909,6 +920,8 @@ pub struct Reproduction {
     pub showcase_verdict: Option<ShowcaseVerdict>,
     /// Showcase basin map at `showcase.basin_mu` (ours).
     pub showcase_basin: Option<BasinMap<Parameters>>,
+    /// The delay figure's sweeps (ours).
+    pub delay: Option<crate::study::delay_figure::DelayFigure>,
     /// Wall time of each study in seconds (run metadata: not part of the data).
     #[serde(skip)]
     pub timings: Vec<(String, f64)>,
@@ -1106,6 +1119,23 @@ pub fn reproduce_with(
         None
     };
     lap("PID sweep", &mut clock)?;
+    let delay = if plan.delay {
+        let point = PointSettings {
+            solver: settings.solver,
+            tolerances: settings.tolerances,
+            ..settings.sweep.clone()
+        };
+        Some(crate::study::delay_figure::delay_figure(
+            &settings.parameters,
+            &settings.delay_values,
+            &point,
+            &settings.initial,
+            &|d, t| progress("delay sweep", d, t),
+        )?)
+    } else {
+        None
+    };
+    lap("delay sweep", &mut clock)?;
     let showcase_verdict = if plan.showcase_verdict {
         let spec = settings.showcase.verdict_spec(
             &settings.parameters,
@@ -1147,6 +1177,7 @@ pub fn reproduce_with(
         solver_check,
         basin,
         pid,
+        delay,
     })
 }
 
@@ -1258,6 +1289,7 @@ mod tests {
             solver_check: Vec::new(),
             basin: None,
             pid: None,
+            delay: None,
             showcase_verdict: None,
             showcase_basin: None,
             timings: Vec::new(),

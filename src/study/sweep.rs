@@ -202,7 +202,9 @@ impl From<Error> for PointFailure {
     fn from(e: Error) -> Self {
         let kind = match &e {
             Error::InvalidParameter { .. } => FailureKind::InvalidParameter,
-            Error::UnstableInterface { .. } => FailureKind::UnstableInterface,
+            Error::UnstableInterface { .. } | Error::UnstableHybrid { .. } => {
+                FailureKind::UnstableInterface
+            }
             Error::Integration(_) => FailureKind::Integration,
             Error::Analysis { .. } => FailureKind::Analysis,
             _ => FailureKind::Other,

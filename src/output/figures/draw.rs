@@ -58,6 +58,10 @@ pub(super) fn build(spec: &FigureSpec, rep: &Reproduction) -> Option<FigureEntry
             .showcase_basin
             .as_ref()
             .map(|b| super::showcase::rotation_basin_figure(b, caption)),
+        Draw::Delay => rep
+            .delay
+            .as_ref()
+            .map(|d| crate::study::delay_figure::delay_figure_entry(d, caption)),
     }
 }
 

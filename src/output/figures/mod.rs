@@ -213,6 +213,8 @@ pub enum Draw {
     StudyVerdict,
     /// The showcase rotation basin map (not in the paper).
     StudyBasin,
+    /// λ1 and err_λ1 against the actuator delay (not in the paper).
+    Delay,
 }
 
 impl Draw {
@@ -257,6 +259,7 @@ impl Draw {
             Draw::Pid => plan.pid = true,
             Draw::StudyVerdict => plan.showcase_verdict = true,
             Draw::StudyBasin => plan.showcase_basin = true,
+            Draw::Delay => plan.delay = true,
         }
     }
 }
@@ -284,7 +287,7 @@ const C: Piece = Piece::Computational;
 const P: Piece = Piece::Physical;
 
 /// Every figure, in the report's order.
-pub const FIGURES: [FigureSpec; 28] = [
+pub const FIGURES: [FigureSpec; 29] = [
     spec("fig06", "Fig. 6. The Lyapunov exponents for the reference, λ1, and hybrid systems, λ̂1, when Ω = 1.", Draw::Lambda { sweep: Sweep::Ki3, title: "Largest Lyapunov exponent, Ω = 1, Kᵢ = 3" }),
     spec("fig07", "Fig. 7. The L2 error for Ω = 1 for three values of μ̄ with only periodic responses.", Draw::L2Cases),
     spec("fig08", "Fig. 8. The state space trajectories for the reference and hybrid systems with μ̄ = 1.114.", Draw::StateSpace { case: MU_1_114, piece: C }),
@@ -313,6 +316,7 @@ pub const FIGURES: [FigureSpec; 28] = [
     spec("pid", "Not in the paper: the PI controller made PID, C(s) = (Kd s² + Kp s + Ki)/s, with the same actuator (deg Dc = 3, θc‴ eliminated by differentiating Eq. 24). Left: state-space λ₁ of the reference and the hybrid (±1σ dashed); right: err_λ₁ (Eq. 31).", Draw::Pid),
     spec("study_verdict", "Not in the paper: a design study of the paper's pendulum over μ̄ × Ki. Each point is coloured by the paper's case — both periodic, both chaotic (split at err_λ₁ = 0.2, Fig. 15's threshold), one of each (mismatch) — or undetermined/failed.", Draw::StudyVerdict),
     spec("study_basin", "Not in the paper: where the reference and hybrid pendulum at μ̄ = 1.114, started rigid at (θ0, θ0′), settle on periodic motions rotating the same way and where the opposite way (the paper's μ̄ = 1.114 finding), on a fine grid.", Draw::StudyBasin),
+    spec("delay", "Not in the paper: λ₁ of the reference and the hybrid and err_λ₁ (Eq. 31) at μ̄ = 1.2 against the actuator delay τd (Padé approximant), without and with phase-lead compensation; dashed: the critical delays, past which the hybrid diverges (refused before integration, drawn as \"diverges\" on the panel's top edge).", Draw::Delay),
 ];
 
 /// The spec of figure `id`.
