@@ -409,7 +409,17 @@ fn bad_parts_get_one_line_errors_with_exit_code_2() {
             "T(s) is improper",
         ),
         (
-            vec!["compare", "--delay", "0.01", "--delay-model", "exact"],
+            vec![
+                "sweep",
+                "--param",
+                "mu_bar",
+                "--values",
+                "1",
+                "--delay",
+                "0.01",
+                "--delay-model",
+                "exact",
+            ],
             "--delay-model exact is not available for",
         ),
         (

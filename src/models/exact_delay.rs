@@ -515,7 +515,6 @@ mod tests {
     use super::*;
     use crate::integrate::delay::{sample_delayed, DelayedSystem, InitialHistory};
     use crate::integrate::{make_stepper, sample_at, Solver, StepperOptions, Tolerances};
-    use crate::models::registry::ParameterSet;
     use crate::models::{Parameters, RigidStart};
 
     fn split(p: &Parameters, delay: f64) -> DelaySplit {

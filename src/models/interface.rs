@@ -1533,4 +1533,34 @@ mod tests {
         p.set_choice("delay_model", "exact").unwrap();
         assert!(p.interface().unwrap().refuse_unstable_loop(&l).is_ok());
     }
+
+    /// The exact delay's continued root and the Padé-10 polynomial's
+    /// rightmost root are two independent computations of the same pole
+    /// where the approximant is accurate (`ωτd ≈ 1.3`): the RTHS benchmark
+    /// actuator with a 10 ms delay.
+    #[test]
+    fn the_exact_and_the_pade_pole_agree_where_the_approximant_holds() {
+        use crate::models::{Parameters, SplitSystem};
+        let mut p = Parameters::default();
+        p.set_choice("actuator", "rths-benchmark").unwrap();
+        p.set("k_p", 1.0).unwrap();
+        p.set("delay", 0.03132).unwrap();
+        p.set("pade_order", 10.0).unwrap();
+        let inertial = p.inertial_loop().unwrap();
+        let pade = p.interface().unwrap();
+        let characteristic = inertial.den.mul(&pade.d_p).add(&inertial.num.mul(&pade.d_c));
+        let rightmost = characteristic.roots()[0];
+        let exact = pade.delayed_loop(&inertial).unstable_root(0.03132).unwrap();
+        let exact = if (exact - rightmost).norm() < (exact.conj() - rightmost).norm() {
+            exact
+        } else {
+            exact.conj()
+        };
+        assert!(rightmost.re > 0.0);
+        assert!(
+            (exact - rightmost).norm() < 1e-6 * rightmost.norm(),
+            "{exact} vs {rightmost}"
+        );
+    }
+
 }

@@ -15,7 +15,7 @@ use crate::error::Result;
 use crate::models::registry::ParameterSet;
 use crate::models::{DelayedLoop, Parameters, SplitSystem};
 use crate::output::figures::FigureEntry;
-use crate::output::plot::{Figure, Panel, Series, Style};
+use crate::output::plot::{Figure, Legend, Panel, Series, Style};
 use crate::study::design::{design_sweep, DesignSweep};
 use crate::study::simulate::InitialState;
 use crate::study::sweep::PointSettings;
@@ -196,8 +196,14 @@ pub fn delay_figure_entry(d: &DelayFigure, caption: &str) -> FigureEntry {
             d.mu_bar
         ),
         vec![
-            Panel::xy("τd", "λ₁", left).with_title("λ₁"),
-            Panel::xy("τd", "err_λ₁", right).with_title("err_λ₁"),
+            // Past the critical delays the panels hold only the top row of
+            // "diverges" marks: the legend goes below them.
+            Panel::xy("τd", "λ₁", left)
+                .with_title("λ₁")
+                .with_legend(Legend::LowerRight),
+            Panel::xy("τd", "err_λ₁", right)
+                .with_title("err_λ₁")
+                .with_legend(Legend::LowerRight),
         ],
     );
     let critical = |c: Option<f64>| c.map_or("none".to_string(), |c| format!("{c:.4e}"));
