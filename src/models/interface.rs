@@ -1030,7 +1030,7 @@ impl Interface {
         };
         let critical = match delayed.critical_delay() {
             None => "none".to_string(),
-            Some(c) if c == 0.0 => "0 (unstable without delay)".to_string(),
+            Some(0.0) => "0 (unstable without delay)".to_string(),
             Some(c) => short(round_significant(c, 6)),
         };
         Err(Error::UnstableHybrid {
@@ -1548,7 +1548,10 @@ mod tests {
         p.set("pade_order", 10.0).unwrap();
         let inertial = p.inertial_loop().unwrap();
         let pade = p.interface().unwrap();
-        let characteristic = inertial.den.mul(&pade.d_p).add(&inertial.num.mul(&pade.d_c));
+        let characteristic = inertial
+            .den
+            .mul(&pade.d_p)
+            .add(&inertial.num.mul(&pade.d_c));
         let rightmost = characteristic.roots()[0];
         let exact = pade.delayed_loop(&inertial).unstable_root(0.03132).unwrap();
         let exact = if (exact - rightmost).norm() < (exact.conj() - rightmost).norm() {
@@ -1562,5 +1565,4 @@ mod tests {
             "{exact} vs {rightmost}"
         );
     }
-
 }

@@ -99,9 +99,15 @@ pub fn delay_figure(
     })
 }
 
-/// `(τd, λ̂1)`, `(τd, err_λ1)` of a sweep's hybrid points that ran, and the
-/// `τd` of those refused as diverging.
-fn series_of(sweep: &DesignSweep<Parameters>) -> (Vec<(f64, f64)>, Vec<(f64, f64)>, Vec<f64>) {
+/// A sweep's figure data: `(τd, λ̂1)` and `(τd, err_λ1)` of the hybrid
+/// points that ran, and the `τd` of those refused as diverging.
+struct DelaySeries {
+    lambda: Vec<(f64, f64)>,
+    error: Vec<(f64, f64)>,
+    diverges: Vec<f64>,
+}
+
+fn series_of(sweep: &DesignSweep<Parameters>) -> DelaySeries {
     let mut lambda = Vec::new();
     let mut error = Vec::new();
     let mut diverges = Vec::new();
@@ -116,7 +122,11 @@ fn series_of(sweep: &DesignSweep<Parameters>) -> (Vec<(f64, f64)>, Vec<(f64, f64
             Err(_) => diverges.push(p.value),
         }
     }
-    (lambda, error, diverges)
+    DelaySeries {
+        lambda,
+        error,
+        diverges,
+    }
 }
 
 /// The figure: left λ1 of the reference and of the hybrid without and with
@@ -124,8 +134,16 @@ fn series_of(sweep: &DesignSweep<Parameters>) -> (Vec<(f64, f64)>, Vec<(f64, f64
 /// lines; the refused points as crosses on the panel's top edge, labelled
 /// "diverges" (their y is only where they are drawn).
 pub fn delay_figure_entry(d: &DelayFigure, caption: &str) -> FigureEntry {
-    let (plain_lambda, plain_error, plain_diverges) = series_of(&d.plain);
-    let (lead_lambda, lead_error, lead_diverges) = series_of(&d.lead);
+    let DelaySeries {
+        lambda: plain_lambda,
+        error: plain_error,
+        diverges: plain_diverges,
+    } = series_of(&d.plain);
+    let DelaySeries {
+        lambda: lead_lambda,
+        error: lead_error,
+        diverges: lead_diverges,
+    } = series_of(&d.lead);
     let reference: Vec<(f64, f64)> = d
         .plain
         .points
