@@ -101,8 +101,8 @@ def test_params_match_cli(cli):
         code, out, err = cli("params", "--model", model, "--json")
         assert code == 0, err
         registry = hybridsim.params(model)
-        # `choices` is the Python side's addition (the named parts).
-        registry.pop("choices")
+        # The named parts (`choices`) included: the CLI lists them too.
+        assert registry["choices"]
         assert [registry] == json.loads(out)
 
 

@@ -989,7 +989,7 @@ impl Interface {
     /// (its amplitude `c` obeys `ċ = s c + O(1)`, so it grows once past
     /// `O(1)/Re s`): every start diverges, except a set of measure zero.
     /// A root of the linearisation *with* gravity (at rest, `P(s)`,
-    /// [`hybridsim interface`'s `hybrid_stable`]) is not decisive: gravity's
+    /// `hybridsim interface`'s `hybrid_stable`) is not decisive: gravity's
     /// sign turns with the state, and a low-frequency instability at rest
     /// may end on a bounded orbit. The delay instability of a heavy
     /// specimen (`B/A > 1`) is a high-frequency one (`ω ≈ 1730` for the
