@@ -63,7 +63,7 @@ simulate --pade-order 11
 simulate --delay -0.01
 interface --compensator extrapolation --extrap-filter 0
 compare --mu-bar 1.2 --delay 0.05 --pade-order 6
-compare --l-c 0.9 --delay 60 --delay-model exact --t-end 300 --l2-time 50
+compare --l-c 0.9 --delay 60 --delay-model exact --t-end 300 --transient 100 --l2-time 50
 sweep --param mu_bar --values 1 --delay 0.01 --delay-model exact
 reproduce --jobs 0
 CASES

@@ -68,6 +68,11 @@ pub(crate) fn tracking_line(t: &TrackingIndicators, window_end: f64) -> String {
     )
 }
 
+/// Every parameter of `M` with its flag, `("delay", "--delay")`.
+fn model_flags<M: SplitSystem>(_: &M) -> Vec<(&'static str, String)> {
+    M::specs().iter().map(|s| (s.name, s.flag())).collect()
+}
+
 /// `compare --delay-model exact`'s table: the two systems' λ1 (±σ), type,
 /// ν and rotation, the case, err_λ1 and err_ν, E2 and E2h.
 fn exact_delay_table<M: SplitSystem>(c: &ExactDelayComparison<M>) -> String {
@@ -147,7 +152,11 @@ pub fn run(a: CompareArgs) -> Result<()> {
             let result =
                 compare_exact_delay(p, &settings, &|stage, f| progress.set_fraction(stage, f));
             progress.finish();
-            let result = result?;
+            // Its own checks (the delay against the horizon) name the flags.
+            let flags = model_flags(p);
+            let flags: Vec<(&str, &str)> = flags.iter().map(|(n, f)| (*n, f.as_str())).collect();
+            let result = result
+                .map_err(|e| in_flag_terms(e.into(), &[&flags, &COMMON_FLAGS, &COMPARE_FLAGS]))?;
             let text = if a.json {
                 let mut s = serde_json::to_string_pretty(&result)?;
                 s.push('\n');
