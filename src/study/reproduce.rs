@@ -104,6 +104,8 @@ pub struct Plan {
     pub showcase_basin: bool,
     /// The PID extension at `pid_mu`.
     pub pid: bool,
+    /// The delay figure (ours).
+    pub delay: bool,
 }
 
 impl Plan {
@@ -167,6 +169,9 @@ pub struct ReproduceSettings {
     pub k_d_values: Vec<f64>,
     /// μ̄ of the PID extension.
     pub pid_mu: f64,
+    /// Actuator delays of the delay figure (ours; `study::delay_figure`).
+    #[serde(default = "default_delay_values")]
+    pub delay_values: Vec<f64>,
     /// Figures to produce (`None`: all).
     pub only: Option<BTreeSet<String>>,
 }
@@ -204,6 +209,7 @@ impl Default for ReproduceSettings {
             showcase: ShowcaseSettings::default(),
             k_d_values: (0..=10).map(|i| f64::from(i) / 20.0).collect(),
             pid_mu: 1.2,
+            delay_values: default_delay_values(),
             only: None,
         }
     }
@@ -236,6 +242,7 @@ impl ReproduceSettings {
                 ..BasinSettings::default()
             },
             showcase: ShowcaseSettings::quick(),
+            delay_values: crate::study::delay_figure::delay_values(true),
             ..ReproduceSettings::default()
         }
     }
@@ -880,6 +887,10 @@ impl Reproduction {
     }
 }
 
+fn default_delay_values() -> Vec<f64> {
+    crate::study::delay_figure::delay_values(false)
+}
+
 /// Everything the reproduction computed (plain data; figures are built from it).
 #[derive(Debug, Clone, Serialize)]
 pub struct Reproduction {
@@ -909,6 +920,8 @@ pub struct Reproduction {
     pub showcase_verdict: Option<ShowcaseVerdict>,
     /// Showcase basin map at `showcase.basin_mu` (ours).
     pub showcase_basin: Option<BasinMap<Parameters>>,
+    /// The delay figure's sweeps (ours).
+    pub delay: Option<crate::study::delay_figure::DelayFigure>,
     /// Wall time of each study in seconds (run metadata: not part of the data).
     #[serde(skip)]
     pub timings: Vec<(String, f64)>,
@@ -1004,9 +1017,10 @@ pub fn reproduce_with(
     let (mut ki, mut ki_initial_states) = (Vec::new(), Vec::new());
     let (mut comparisons, mut solver_checks) = (Vec::new(), Vec::new());
     let (mut basin, mut pid, mut showcase_verdict, mut showcase_basin) = (None, None, None, None);
+    let mut delay = None;
     let mut results: [Result<()>; STAGES.len()] = std::array::from_fn(|_| Ok(()));
     {
-        let [r_dp5, r_comparisons, r_sections, r_verdict, r_ki3, r_ki10, r_ki, r_pid, r_series, r_basin, r_rotation] =
+        let [r_dp5, r_comparisons, r_sections, r_verdict, r_ki3, r_ki10, r_ki, r_pid, r_delay, r_series, r_basin, r_rotation] =
             &mut results;
         rayon::scope_fifo(|s| {
             s.spawn_fifo(|_| {
@@ -1114,7 +1128,21 @@ pub fn reproduce_with(
                 });
             });
             s.spawn_fifo(|_| {
-                *r_series = stage(STAGES[8], &mut || {
+                *r_delay = stage(STAGES[8], &mut || {
+                    if plan.delay {
+                        delay = Some(crate::study::delay_figure::delay_figure(
+                            &settings.parameters,
+                            &settings.delay_values,
+                            &point,
+                            &settings.initial,
+                            &|d, t| progress("delay sweep", d, t),
+                        )?);
+                    }
+                    Ok(())
+                });
+            });
+            s.spawn_fifo(|_| {
+                *r_series = stage(STAGES[9], &mut || {
                     trajectories = interruptible_map(
                         &plan.trajectories,
                         |c| {
@@ -1136,7 +1164,7 @@ pub fn reproduce_with(
                 });
             });
             s.spawn_fifo(|_| {
-                *r_basin = stage(STAGES[9], &mut || {
+                *r_basin = stage(STAGES[10], &mut || {
                     if plan.basin {
                         let b = BasinSettings {
                             solver: settings.solver,
@@ -1155,7 +1183,7 @@ pub fn reproduce_with(
                 });
             });
             s.spawn_fifo(|_| {
-                *r_rotation = stage(STAGES[10], &mut || {
+                *r_rotation = stage(STAGES[11], &mut || {
                     if plan.showcase_basin {
                         showcase_basin = Some(basin_showcase(
                             &settings.showcase,
@@ -1204,12 +1232,13 @@ pub fn reproduce_with(
         solver_check: solver_checks,
         basin,
         pid,
+        delay,
     })
 }
 
 /// The stages of [`reproduce_with`] in the order they start (their names
 /// are the keys of the run's stage times).
-pub const STAGES: [&str; 11] = [
+pub const STAGES: [&str; 12] = [
     "DP5 check",
     "comparisons",
     "sections",
@@ -1218,6 +1247,7 @@ pub const STAGES: [&str; 11] = [
     "λ1 sweep, Ki = 10",
     "Ki study",
     "PID sweep",
+    "delay sweep",
     "time series",
     "basin map",
     "rotation basin map",
@@ -1348,6 +1378,7 @@ mod tests {
             solver_check: Vec::new(),
             basin: None,
             pid: None,
+            delay: None,
             showcase_verdict: None,
             showcase_basin: None,
             timings: Vec::new(),
