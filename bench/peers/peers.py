@@ -8,8 +8,12 @@ mu_bar = 0.7 (periodic), from rest. State (thc, thc', thp, thp', thp'').
 2. reference: hybridsim Rodas5P at 1e-12, cross-checked with scipy ode('dop853') at 1e-12;
 3. work-precision on tau in [0, T]: error = max over integer tau of the largest
    |delta| in (thc, thc', thp, thp'); wall time (best of REPS) of each peer;
-4. Lyapunov spectrum: jitcode_lyap vs hybridsim lyapunov_spectrum (exp and stiff solvers),
-   transient 500, horizon 1e4.
+4. Lyapunov spectrum: jitcode_lyap and SUNDIALS CVODE (BDF) on the variational equations
+   vs hybridsim lyapunov_spectrum, transient 500, horizon 1e4.
+
+Peers: SciPy (numba-njit RHS and analytic Jacobian), JiTCODE (C RHS), SUNDIALS CVODE
+through scikit-sundae (BDF, dense LU, the same njit RHS and Jacobian) and the Rust
+crate diffsol (bench/peers/diffsol, BDF / TR-BDF2 / ESDIRK34, analytic Jacobian).
 """
 import argparse, json, math, os, platform, subprocess, sys, time
 import numpy as np
@@ -77,6 +81,51 @@ def jac(t, x):
     return J
 
 
+def jac_cvode_py(t, x, xp, J):
+    jac_nb(t, x, J)
+
+
+def var_rhs_py(t, z, out):
+    """Variational equations: z = (x, Q) with Q[i, j] = z[5 + 5 j + i];
+    x' = f(x), Q' = J(x) Q (the tangent flow of x' = f, Oseledets/Benettin)."""
+    rhs_nb(t, z[:5], out[:5])
+    J = np.empty((5, 5))
+    jac_nb(t, z[:5], J)
+    for j in range(5):
+        for i in range(5):
+            acc = 0.0
+            for l in range(5):
+                acc += J[i, l] * z[5 + 5 * j + l]
+            out[5 + 5 * j + i] = acc
+
+
+def var_jac_py(t, z, zp, JJ):
+    """Exact Jacobian of var_rhs: [[J, 0], [d(J Q)/dx, I (x) J]]. The only x-dependent
+    entries of J are d acc/d thc = -GC cos(thc)/A and d acc/d thp = -GP cos(thp)/A (row 1,
+    and row 4 times ga Kp / Ma); their x-derivatives GC sin(thc)/A, GP sin(thp)/A."""
+    J = np.empty((5, 5))
+    jac_nb(t, z[:5], J)
+    JJ[:, :] = 0.0
+    JJ[:5, :5] = J
+    d0 = GC * math.sin(z[0]) / A
+    d2 = GP * math.sin(z[2]) / A
+    for j in range(5):
+        base = 5 + 5 * j
+        JJ[base:base + 5, base:base + 5] = J
+        # d (J Q)_{1j} / d thc = d0 Q_0j, / d thp = d2 Q_2j
+        JJ[base + 1, 0] = d0 * z[base + 0]
+        JJ[base + 1, 2] = d2 * z[base + 2]
+        JJ[base + 4, 0] = ga * Kp * d0 * z[base + 0] / Ma
+        JJ[base + 4, 2] = ga * Kp * d2 * z[base + 2] / Ma
+
+
+if HAVE_NUMBA:
+    jac_cvode = numba.njit(cache=True)(jac_cvode_py)
+    var_rhs = numba.njit(cache=True)(var_rhs_py)
+    var_jac = numba.njit(cache=True)(var_jac_py)
+else:  # pragma: no cover
+    jac_cvode, var_rhs, var_jac = jac_cvode_py, var_rhs_py, var_jac_py
+
 # compile the numba functions before anything is timed
 f(0.0, Y0)
 jac(0.0, Y0)
@@ -92,6 +141,20 @@ def hs_traj(root, solver, tol, T, reps):
                          check=True, capture_output=True, text=True).stdout
     d = json.loads(out)
     return np.array(d["samples"]), d["seconds"], d["accepted"]
+
+
+HS_LABELS = {"stiff": "hybridsim stiff (Rodas5P)", "exp": "hybridsim exp (exponential RK4)"}
+
+
+def hs_label(name):
+    return HS_LABELS.get(name, f"hybridsim {name}")
+
+
+def hs_solvers(root):
+    """Every solver hybridsim has (`peer_timing solvers`, from the Solver enum)."""
+    exe = os.path.join(root, "target/release/examples/peer_timing")
+    return json.loads(subprocess.run([exe, "solvers"], check=True, capture_output=True,
+                                     text=True).stdout)
 
 
 def best_of(reps, fn):
@@ -120,6 +183,57 @@ def scipy_ode(name, tol, times, nsteps=10**9):
         out.append(o.integrate(t).copy())
         assert o.successful()
     return np.array(out), None
+
+
+def cvode_traj(tol, times):
+    """SUNDIALS CVODE (scikit-sundae): BDF orders 1-5, Newton with dense LU on the analytic
+    Jacobian, output at `times` by CVODE's own interpolation (CVode in normal mode)."""
+    from sksundae.cvode import CVODE
+    s = CVODE(rhs_nb, method="BDF", rtol=tol, atol=tol, jacfn=jac_cvode, linsolver="dense",
+              max_num_steps=10**7)
+    r = s.solve(times, Y0)
+    assert r.success, r.message
+    return r.y
+
+
+def cvode_lyap(tol, transient, horizon, dt=1.0, blocks=20):
+    """Lyapunov spectrum with CVODE (BDF, exact 30 x 30 Jacobian) on the variational
+    equations: state + 5 x 5 tangent from Q = I at tau = 0, integrated to the next multiple
+    of dt, then Q = QR (Householder, numpy), R's log |diagonal| accumulated after the
+    transient, CVODE re-initialised from (x, Q) (the tangent jumps). Same intervals as
+    hybridsim's lyapunov_spectrum (dt = 1, transient integrated with every column)."""
+    from sksundae.cvode import CVODE
+    s = CVODE(var_rhs, method="BDF", rtol=tol, atol=tol, jacfn=var_jac, linsolver="dense",
+              max_num_steps=10**7)
+    z = np.concatenate([Y0, np.eye(5).reshape(-1)])  # identity: column-major = row-major
+    n_tr = int(round(transient / dt))
+    n = n_tr + int(round(horizon / dt))
+    logs = np.empty((n - n_tr, 5))
+    t = 0.0
+    for k in range(n):
+        s.init_step(t, z)
+        t1 = (k + 1) * dt
+        r = s.step(t1, tstop=t1)
+        assert r.success, r.message
+        z = np.array(r.y, dtype=float)
+        Q = z[5:].reshape(5, 5).T  # Q[i, j] = z[5 + 5 j + i]
+        q, R = np.linalg.qr(Q)
+        sign = np.sign(np.diag(R))
+        q = q * sign
+        if k >= n_tr:
+            logs[k - n_tr] = np.log(np.abs(np.diag(R))) / dt
+        z[5:] = q.T.reshape(-1)
+        t = t1
+    blk = np.array([b.mean(axis=0) for b in np.array_split(logs, blocks)])
+    return logs.mean(axis=0), blk.std(axis=0, ddof=1) / math.sqrt(blocks)
+
+
+def diffsol_traj(root, method, tol, T, reps):
+    exe = os.path.join(root, "bench/peers/diffsol/target/release/peer-diffsol")
+    out = subprocess.run([exe, "traj", method, repr(tol), repr(T), str(reps)],
+                         check=True, capture_output=True, text=True).stdout
+    d = json.loads(out)
+    return np.array(d["samples"]), d["seconds"]
 
 
 def jitcode_traj_factory(tol):
@@ -177,15 +291,34 @@ def main():
           res["reference"]["disagreement"], flush=True)
 
     # 3. work-precision.
-    peers = {
-        "hybridsim stiff (Rodas5P)": lambda tol: hs_traj(root, "stiff", tol, a.T, a.reps)[:2],
-        "hybridsim exp (exponential RK4)": lambda tol: hs_traj(root, "exp", tol, a.T, a.reps)[:2],
-        "hybridsim dp5": lambda tol: hs_traj(root, "dp5", tol, a.T, a.reps)[:2],
+    peers = {hs_label(n): (lambda n: lambda tol: hs_traj(root, n, tol, a.T, a.reps)[:2])(n)
+             for n in hs_solvers(root)}
+    peers.update({
         "scipy solve_ivp RK45": lambda tol: best_of(a.reps, lambda: scipy_solve_ivp("RK45", tol, times, False)[0]),
         "scipy solve_ivp Radau (jac)": lambda tol: best_of(a.reps, lambda: scipy_solve_ivp("Radau", tol, times, True)[0]),
         "scipy solve_ivp LSODA (jac)": lambda tol: best_of(a.reps, lambda: scipy_solve_ivp("LSODA", tol, times, True)[0]),
         "scipy ode dopri5": lambda tol: best_of(a.reps, lambda: scipy_ode("dopri5", tol, times)[0]),
-    }
+    })
+    try:
+        cvode_traj(1e-5, times[:3])  # compile the njit functions for CVODE's read-only arrays
+        peers["SUNDIALS CVODE BDF (jac)"] = lambda tol: best_of(a.reps, lambda: cvode_traj(tol, times))
+    except Exception as e:
+        print("CVODE (scikit-sundae) unavailable:", e, file=sys.stderr)
+    dexe = os.path.join(root, "bench/peers/diffsol/target/release/peer-diffsol")
+    if os.path.exists(dexe):
+        with open(os.path.join(os.path.dirname(a.json) or ".", "hybridsim-tau50.csv"), "w") as fh:
+            fh.write(csv)
+        chk_d = json.loads(subprocess.run([dexe, "check", fh.name], check=True,
+                                          capture_output=True, text=True).stdout)
+        os.remove(fh.name)
+        res["diffsol_rhs_check_max_diff_tau50"] = chk_d["rhs_check_max_diff_tau50"]
+        print("RHS check (diffsol TSIT45 1e-12 vs hybridsim CSV, tau<=50): max |diff| =",
+              res["diffsol_rhs_check_max_diff_tau50"], flush=True)
+        for m, label in [("bdf", "diffsol BDF (jac)"), ("esdirk34", "diffsol ESDIRK34 (jac)"),
+                         ("tr_bdf2", "diffsol TR-BDF2 (jac)")]:
+            peers[label] = (lambda m: lambda tol: diffsol_traj(root, m, tol, a.T, a.reps))(m)
+    else:
+        print("diffsol peer not built (bench/peers/diffsol); left out", file=sys.stderr)
     try:
         from jitcode import jitcode
         rhs_sym = jitcode_traj_factory(None)
@@ -229,11 +362,23 @@ def main():
     if not a.skip_lyap:
         ly = {}
         exe = os.path.join(root, "target/release/examples/peer_timing")
-        for solver, label in [("exp", "hybridsim exp"), ("stiff", "hybridsim stiff")]:
+        # DP5 is stability-limited by the -2365 mode: minutes on tau = 1e4, left out.
+        for solver in [n for n in hs_solvers(root) if n != "dp5"]:
+            label = f"hybridsim {solver}"
             out = subprocess.run([exe, "lyap", solver, "1e-7", "500", repr(a.lyap_horizon)],
                                  check=True, capture_output=True, text=True).stdout
             ly[label] = json.loads(out)
             print(label, "lyapunov:", ly[label], flush=True)
+        try:
+            cvode_lyap(1e-7, 1.0, 1.0)  # compile
+            s = time.perf_counter()
+            ex, se = cvode_lyap(1e-7, 500.0, a.lyap_horizon)
+            secs = time.perf_counter() - s
+            ly["SUNDIALS CVODE BDF variational"] = {"seconds": secs, "exponents": ex.tolist(),
+                                                    "stderr": se.tolist()}
+            print("CVODE lyapunov:", ly["SUNDIALS CVODE BDF variational"], flush=True)
+        except Exception as e:
+            print("CVODE (scikit-sundae) Lyapunov unavailable:", e, file=sys.stderr)
         try:
             from jitcode import jitcode_lyap
             s = time.perf_counter()
