@@ -3,7 +3,8 @@
 //! not stiff), where Dormand–Prince 5(4) is the right tool.
 //!
 //! ```text
-//! cargo run --release --example reference_floor
+//! cargo run --release --example reference_floor          # markdown table
+//! target/release/examples/reference_floor json           # JSON, for bench/peers/report.py
 //! ```
 //!
 //! μ̄ = 0.7 from rest, samples at every integer τ ∈ [0, 1000] by dense output,
@@ -47,10 +48,15 @@ fn main() {
         let (traj, steps) = out.expect("three runs");
         (traj, steps, best)
     };
+    let json = std::env::args().nth(1).as_deref() == Some("json");
     let (reference, _, _) = run(Solver::Dp5, 1e-13);
-    println!("| solver | tol | max error | steps | wall ms |");
-    println!("|---|---|---|---|---|");
+    if !json {
+        println!("| solver | tol | max error | steps | wall ms |");
+        println!("|---|---|---|---|---|");
+    }
+    let mut curves = serde_json::Map::new();
     for solver in [Solver::Dp5, Solver::Stiff, Solver::Exp] {
+        let mut curve = Vec::new();
         for tol in [1e-8, 1e-9, 1e-10, 1e-11, 1e-12] {
             let (traj, steps, secs) = run(solver, tol);
             let err = (0..traj.len())
@@ -59,10 +65,17 @@ fn main() {
                     [(a[0] - b[0]).abs(), (a[1] - b[1]).abs()]
                 })
                 .fold(0.0, f64::max);
-            println!(
-                "| {solver} | {tol:.0e} | {err:.2e} | {steps} | {:.2} |",
-                secs * 1e3
-            );
+            curve.push(serde_json::json!({"tol": tol, "err": err, "seconds": secs}));
+            if !json {
+                println!(
+                    "| {solver} | {tol:.0e} | {err:.2e} | {steps} | {:.2} |",
+                    secs * 1e3
+                );
+            }
         }
+        curves.insert(solver.to_string(), serde_json::Value::Array(curve));
+    }
+    if json {
+        println!("{}", serde_json::json!({"curves": curves}));
     }
 }

@@ -253,8 +253,8 @@ def main():
     ap_.add_argument("--tols", default="1e-5,1e-6,1e-7,1e-8,1e-9")
     ap_.add_argument("--reps", type=int, default=2)
     ap_.add_argument("--lsoda-extra-tols", default="1e-10,1e-11,1e-12",
-                     help="extra tolerances for the LSODA peers and hybridsim exp "
-                          "(their error lags tol by ~100x)")
+                     help="extra tolerances for the LSODA, CVODE and diffsol BDF/ESDIRK34 peers and "
+                          "hybridsim exp (their error lags tol by ~100x)")
     ap_.add_argument("--lyap-horizon", type=float, default=1e4)
     ap_.add_argument("--skip-lyap", action="store_true")
     ap_.add_argument("--skip-wp", action="store_true", help="skip the work-precision part")
@@ -265,6 +265,7 @@ def main():
     tols = [float(s) for s in a.tols.split(",")]
     skip = set(a.skip.split(",")) if a.skip else set()
     res = {"T": a.T, "tols": tols, "reps": a.reps}
+    load_start = os.getloadavg()
 
     # 1. RHS check against hybridsim's CSV.
     exe = os.path.join(root, "target/release/hybridsim")
@@ -345,7 +346,10 @@ def main():
         if name in skip or a.skip_wp:
             continue
         wp[name] = []
-        lagging = "lsoda" in name.lower() or name.startswith("hybridsim exp")
+        # codes whose error runs ~100x above tol here get the extra tolerances
+        # (TR-BDF2, order 2, would take minutes at 1e-12)
+        lagging = any(k in name for k in ("lsoda", "LSODA", "hybridsim exp", "CVODE", "diffsol BDF",
+                                          "ESDIRK34"))
         extra = [float(x) for x in a.lsoda_extra_tols.split(",") if x] if lagging else []
         for tol in tols + extra:
             try:
@@ -406,7 +410,8 @@ def main():
         res["lyapunov"] = ly
 
     res["machine"] = {"nproc": os.cpu_count(), "platform": platform.platform(),
-                      "python": sys.version.split()[0]}
+                      "python": sys.version.split()[0],
+                      "loadavg_start": list(load_start), "loadavg_end": list(os.getloadavg())}
     with open(a.json, "w") as fh:
         json.dump(res, fh, indent=1)
 
