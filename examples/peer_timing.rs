@@ -30,7 +30,9 @@ fn solver(s: &str) -> Result<Solver, serde_json::Error> {
 /// ("unknown variant `…`, expected one of `a`, `b`, …"), so the list follows
 /// the enum.
 fn solver_names() -> Vec<String> {
-    let message = solver("").expect_err("the empty name is no solver").to_string();
+    let message = solver("")
+        .expect_err("the empty name is no solver")
+        .to_string();
     let listed = message.split("expected").nth(1).unwrap_or("");
     let names: Vec<String> = listed
         .split('`')

@@ -374,7 +374,7 @@ def main():
             ly[label] = json.loads(out)
             print(label, "lyapunov:", ly[label], flush=True)
         try:
-            cvode_lyap(1e-7, 1.0, 1.0)  # compile
+            cvode_lyap(1e-7, 1.0, 20.0)  # compile
             s = time.perf_counter()
             ex, se = cvode_lyap(1e-7, 500.0, a.lyap_horizon)
             secs = time.perf_counter() - s

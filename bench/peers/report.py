@@ -117,7 +117,7 @@ for path in a.json:
 if os.path.exists(a.lyap_json):
     ly = json.load(open(a.lyap_json)).get("lyapunov", {})
     L.append("## Lyapunov spectrum\n")
-    L.append("Hybrid at μ̄ = 0.7 from rest, tol 1e-7 (state and tangent in the error control in both codes), "
+    L.append("Hybrid at μ̄ = 0.7 from rest, tol 1e-7 (state and tangent in the error control in every code), "
              "transient 500, then τ = 10⁴ accumulated with re-orthonormalisation every Δτ = 1; "
              "± is the standard error of 20 block means. hybridsim: `lyapunov_spectrum` (discrete QR) "
              "via `peer_timing lyap SOLVER 1e-7 500 10000` with SOLVER = exp (exponential RK4) and stiff "
@@ -158,6 +158,11 @@ def mark(ratio, goal):
         return "not measured"
     return f"**met** ({ratio:.2f} ≥ {goal:g})" if ratio >= goal else \
         f"**missed** ({ratio:.2f} < {goal:g}, short by {goal / ratio:.2f}×)"
+
+
+def within(ratio, goal):
+    return f"**met** ({ratio:.1f}× the floor ≤ {goal:g})" if ratio <= goal else \
+        f"**missed** ({ratio:.1f}× the floor > {goal:g}, short by {ratio / goal:.1f}×)"
 
 
 L.append("## Issue 14 speed goals (part 4) in this run\n")
@@ -201,8 +206,7 @@ if dp5:
             continue
         L.append(f"- {name}: ≥ 10× DP5 {mark(dp5['seconds'] / t, 10)}; "
                  f"≥ 5× the fastest peer {mark(fastest[0] / t if fastest else None, 5)}"
-                 + (f"; within 2× of the floor {mark(2 * floor_ms / (t * 1e3), 1)} "
-                    f"({t * 1e3 / floor_ms:.1f}× the floor)" if floor_ms else "") + ".")
+                 + (f"; within 2× of the floor {within(t * 1e3 / floor_ms, 2)}" if floor_ms else "") + ".")
     L.append("")
 if os.path.exists(a.lyap_json):
     ly = json.load(open(a.lyap_json)).get("lyapunov", {})

@@ -78,21 +78,23 @@ fn rhs(x: &[f64], t: f64, y: &mut [f64]) {
     y[1] = acc;
     y[2] = x[3];
     y[3] = x[4];
-    y[4] = (GAMMA_A * KP * acc + C.c1 * x[1] + C.p0 * x[0] - C.p2 * x[4] - C.p1 * x[3] - C.p0 * x[2])
-        / MA;
+    y[4] =
+        (GAMMA_A * KP * acc + C.c1 * x[1] + C.p0 * x[0] - C.p2 * x[4] - C.p1 * x[3] - C.p0 * x[2])
+            / MA;
 }
 
 /// Jacobian of [`rhs`] times `v` (analytic): row 1 is ∂θc''/∂x, row 4 is
 /// (γa Kp ∂θc''/∂x + the linear terms of (25)) / Ma.
 fn jac_mul(x: &[f64], v: &[f64], y: &mut [f64]) {
-    let dacc = (-C.gc * x[0].cos() * v[0] - GAMMA * v[1] - C.gp * x[2].cos() * v[2] - C.b * v[4])
-        / C.a;
+    let dacc =
+        (-C.gc * x[0].cos() * v[0] - GAMMA * v[1] - C.gp * x[2].cos() * v[2] - C.b * v[4]) / C.a;
     y[0] = v[1];
     y[1] = dacc;
     y[2] = v[3];
     y[3] = v[4];
-    y[4] = (GAMMA_A * KP * dacc + C.c1 * v[1] + C.p0 * v[0] - C.p2 * v[4] - C.p1 * v[3] - C.p0 * v[2])
-        / MA;
+    y[4] =
+        (GAMMA_A * KP * dacc + C.c1 * v[1] + C.p0 * v[0] - C.p2 * v[4] - C.p1 * v[3] - C.p0 * v[2])
+            / MA;
 }
 
 type Samples = Vec<[f64; 5]>;
@@ -124,7 +126,11 @@ fn run(method: &str, tol: f64, times: &[f64]) -> Result<(Samples, usize, usize),
         "tr_bdf2" => go!(problem.tr_bdf2::<Ls>()),
         "esdirk34" => go!(problem.esdirk34::<Ls>()),
         "tsit45" => go!(problem.tsit45()),
-        _ => return Err(format!("method {method:?}: bdf | tr_bdf2 | esdirk34 | tsit45")),
+        _ => {
+            return Err(format!(
+                "method {method:?}: bdf | tr_bdf2 | esdirk34 | tsit45"
+            ))
+        }
     };
     let mut out = vec![[0.0; 5]];
     for j in 0..t_eval.len() {
@@ -176,8 +182,13 @@ fn main() {
             let rows: Vec<Vec<f64>> = text
                 .lines()
                 .filter(|l| !l.is_empty() && !l.starts_with('#') && !l.starts_with("tau"))
-                .map(|l| l.split(',').map(|v| v.trim().parse().unwrap_or(f64::NAN)).collect())
-                .collect();
+                .map(|l| l.split(',').map(|v| v.trim().parse().ok()).collect())
+                .collect::<Option<Vec<Vec<f64>>>>()
+                .filter(|rows| !rows.is_empty() && rows.iter().all(|r| r.len() == 6))
+                .unwrap_or_else(|| {
+                    eprintln!("peer-diffsol: {path}: not a 6-column hybridsim CSV");
+                    std::process::exit(2)
+                });
             let times: Vec<f64> = rows.iter().map(|r| r[0]).collect();
             let (mine, _, _) = run("tsit45", 1e-12, &times).unwrap_or_else(|e| {
                 eprintln!("peer-diffsol: {e}");
