@@ -99,6 +99,9 @@ fn jac_mul(x: &[f64], v: &[f64], y: &mut [f64]) {
 
 type Samples = Vec<[f64; 5]>;
 
+/// The methods [`run`] knows.
+const METHODS: [&str; 4] = ["bdf", "tr_bdf2", "esdirk34", "tsit45"];
+
 /// Integrate over `times` (first 0) with `method`; samples, accepted steps, rejected steps.
 fn run(method: &str, tol: f64, times: &[f64]) -> Result<(Samples, usize, usize), String> {
     let mut problem = OdeBuilder::<M>::new()
@@ -151,6 +154,10 @@ fn main() {
     match a.first().map(String::as_str) {
         Some("traj") => {
             let method: String = parse(&a, 1, "METHOD");
+            if !METHODS.contains(&method.as_str()) {
+                eprintln!("peer-diffsol: method {method:?}: one of {METHODS:?}");
+                std::process::exit(2)
+            }
             let tol: f64 = parse(&a, 2, "TOL");
             let t_end: f64 = parse(&a, 3, "T_END");
             let reps: usize = parse(&a, 4, "REPS");
