@@ -351,6 +351,8 @@ def main():
         lagging = any(k in name for k in ("lsoda", "LSODA", "hybridsim exp", "CVODE", "diffsol BDF",
                                           "ESDIRK34"))
         extra = [float(x) for x in a.lsoda_extra_tols.split(",") if x] if lagging else []
+        if "ESDIRK34" in name:  # its error stops falling below tol 1e-11 (8 s at 1e-12, tau <= 1000)
+            extra = [t for t in extra if t >= 1e-11]
         for tol in tols + extra:
             try:
                 samples, secs = fn(tol)
