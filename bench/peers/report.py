@@ -145,6 +145,13 @@ if os.path.exists(a.lyap_json):
     trJ = -gam / A + (ga * Kp * (-B / A) - ga * (1 + Kp)) / Ma
     sums = ", ".join(f"{n} {trJ - sum(d['exponents'][:4]):.4f}" for n, d in ly.items()
                      if not n.startswith("hybridsim"))
+    ref_name = next((n for n in ly if n.startswith("hybridsim stiff")), None)
+    if ref_name:
+        rd = ly[ref_name]
+        devs = ", ".join(
+            f"{n} {max(abs(x - y) / math.hypot(sx, sy) for x, y, sx, sy in zip(d["exponents"][:4], rd["exponents"][:4], d["stderr"][:4], rd["stderr"][:4])):.3f}"
+            for n, d in ly.items() if n != ref_name)
+        L.append(f"Largest |Δλi| / σ over λ1…λ4 against {ref_name} (σ: both standard errors combined): {devs}.\n")
     L.append("Equal accuracy: λ1…λ4 of every code agree within their standard errors (check the rows). "
              "λ5 of the peers is a floor, not the exponent: the fastest tangent column shrinks by e^−2365 "
              "per Δτ, far below the tolerance, so what is left of it is the solver's error (roundoff for "
