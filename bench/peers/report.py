@@ -149,7 +149,7 @@ if os.path.exists(a.lyap_json):
     if ref_name:
         rd = ly[ref_name]
         devs = ", ".join(
-            f"{n} {max(abs(x - y) / math.hypot(sx, sy) for x, y, sx, sy in zip(d["exponents"][:4], rd["exponents"][:4], d["stderr"][:4], rd["stderr"][:4])):.3f}"
+            f"{n} {max(abs(x - y) / math.hypot(sx, sy) for x, y, sx, sy in zip(d['exponents'][:4], rd['exponents'][:4], d['stderr'][:4], rd['stderr'][:4])):.3f}"
             for n, d in ly.items() if n != ref_name)
         L.append(f"Largest |Δλi| / σ over λ1…λ4 against {ref_name} (σ: both standard errors combined): {devs}.\n")
     L.append("Equal accuracy: λ1…λ4 of every code agree within their standard errors (check the rows). "
