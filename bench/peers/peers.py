@@ -143,7 +143,8 @@ def hs_traj(root, solver, tol, T, reps):
     return np.array(d["samples"]), d["seconds"], d["accepted"]
 
 
-HS_LABELS = {"stiff": "hybridsim stiff (Rodas5P)", "exp": "hybridsim exp (exponential RK4)"}
+HS_LABELS = {"stiff": "hybridsim stiff (Rodas5P)", "exp": "hybridsim exp (exponential RK4)",
+             "exprb": "hybridsim exprb (exponential Rosenbrock exprb43)"}
 
 
 def hs_label(name):
