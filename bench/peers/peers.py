@@ -349,7 +349,7 @@ def main():
         wp[name] = []
         # codes whose error runs ~100x above tol here get the extra tolerances
         # (TR-BDF2, order 2, would take minutes at 1e-12)
-        lagging = any(k in name for k in ("lsoda", "LSODA", "hybridsim exp", "CVODE", "diffsol BDF",
+        lagging = any(k in name for k in ("lsoda", "LSODA", "hybridsim exp (", "CVODE", "diffsol BDF",
                                           "ESDIRK34"))
         extra = [float(x) for x in a.lsoda_extra_tols.split(",") if x] if lagging else []
         if "ESDIRK34" in name:  # its error stops falling below tol 1e-11 (8 s at 1e-12, tau <= 1000)
