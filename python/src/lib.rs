@@ -134,13 +134,14 @@ pub(crate) fn call<T: Send>(
 }
 
 /// The valid solver names.
-const SOLVERS: [&str; 3] = ["stiff", "dp5", "exp"];
+const SOLVERS: [&str; 4] = ["stiff", "dp5", "exp", "exprb"];
 
 fn solver_of(name: &str) -> Result<Solver, Failure> {
     match name {
         "stiff" => Ok(Solver::Stiff),
         "dp5" => Ok(Solver::Dp5),
         "exp" | "exprk4" => Ok(Solver::Exp),
+        "exprb" => Ok(Solver::Exprb),
         other => Err(Failure::Usage(invalid_choice(
             "--solver", "SOLVER", other, &SOLVERS,
         ))),
