@@ -14,8 +14,6 @@
 use crate::error::Result;
 use crate::models::registry::ParameterSet;
 use crate::models::{DelayedLoop, Parameters, SplitSystem};
-use crate::output::figures::FigureEntry;
-use crate::output::plot::{Figure, Legend, Panel, Series, Style};
 use crate::study::design::{design_sweep, DesignSweep};
 use crate::study::simulate::InitialState;
 use crate::study::sweep::PointSettings;
@@ -99,156 +97,6 @@ pub fn delay_figure(
     })
 }
 
-/// A sweep's figure data: `(τd, λ̂1)` and `(τd, err_λ1)` of the hybrid
-/// points that ran, and the `τd` of those refused as diverging.
-struct DelaySeries {
-    lambda: Vec<(f64, f64)>,
-    error: Vec<(f64, f64)>,
-    diverges: Vec<f64>,
-}
-
-fn series_of(sweep: &DesignSweep<Parameters>) -> DelaySeries {
-    let mut lambda = Vec::new();
-    let mut error = Vec::new();
-    let mut diverges = Vec::new();
-    for p in &sweep.points {
-        match &p.hybrid {
-            Ok(h) => {
-                lambda.push((p.value, h.exponents[0]));
-                if let Some(e) = p.err_lambda1 {
-                    error.push((p.value, e));
-                }
-            }
-            Err(_) => diverges.push(p.value),
-        }
-    }
-    DelaySeries {
-        lambda,
-        error,
-        diverges,
-    }
-}
-
-/// The figure: left λ1 of the reference and of the hybrid without and with
-/// lead against `τd`, right `err_λ1`; the critical delays as dashed vertical
-/// lines; the refused points as crosses on the panel's top edge, labelled
-/// "diverges" (their y is only where they are drawn).
-pub fn delay_figure_entry(d: &DelayFigure, caption: &str) -> FigureEntry {
-    let DelaySeries {
-        lambda: plain_lambda,
-        error: plain_error,
-        diverges: plain_diverges,
-    } = series_of(&d.plain);
-    let DelaySeries {
-        lambda: lead_lambda,
-        error: lead_error,
-        diverges: lead_diverges,
-    } = series_of(&d.lead);
-    let reference: Vec<(f64, f64)> = d
-        .plain
-        .points
-        .iter()
-        .filter_map(|p| Some((p.value, p.reference.as_ref().ok()?.exponents[0])))
-        .collect();
-    let top = |values: &[&[(f64, f64)]]| {
-        let hi = values
-            .iter()
-            .flat_map(|v| v.iter().map(|p| p.1))
-            .fold(0.0f64, f64::max);
-        if hi > 0.0 {
-            1.15 * hi
-        } else {
-            1.0
-        }
-    };
-    let lambda_top = top(&[&plain_lambda, &lead_lambda, &reference]);
-    let error_top = top(&[&plain_error, &lead_error]);
-    let verticals = |y_top: f64| {
-        let mut s = Vec::new();
-        for (label, c, colour) in [
-            ("critical delay", d.critical_delay, 1),
-            ("critical delay, lead", d.critical_delay_lead, 2),
-        ] {
-            if let Some(c) = c {
-                s.push(
-                    Series::line(label, vec![(c, 0.0), (c, y_top)])
-                        .with_colour(colour)
-                        .with_style(Style::Dashed),
-                );
-            }
-        }
-        s
-    };
-    let diverging = |label: &str, xs: &[f64], y: f64, colour: usize| {
-        Series::points(label, xs.iter().map(|&x| (x, y)).collect(), 5).with_colour(colour)
-    };
-    let mut left = vec![
-        Series::line("reference", reference).with_colour(0),
-        Series::points("hybrid", plain_lambda, 4).with_colour(1),
-        Series::points("hybrid, lead", lead_lambda, 4).with_colour(2),
-    ];
-    left.push(diverging("hybrid diverges", &plain_diverges, lambda_top, 1));
-    left.push(diverging(
-        "hybrid, lead, diverges",
-        &lead_diverges,
-        0.95 * lambda_top,
-        2,
-    ));
-    left.extend(verticals(lambda_top));
-    let mut right = vec![
-        Series::points("hybrid", plain_error, 4).with_colour(1),
-        Series::points("hybrid, lead", lead_error, 4).with_colour(2),
-    ];
-    right.push(diverging("hybrid diverges", &plain_diverges, error_top, 1));
-    right.push(diverging(
-        "hybrid, lead, diverges",
-        &lead_diverges,
-        0.95 * error_top,
-        2,
-    ));
-    right.extend(verticals(error_top));
-    let figure = Figure::new(
-        "delay",
-        format!(
-            "Ours: λ₁ and err_λ₁ against the actuator delay τd, μ̄ = {}",
-            d.mu_bar
-        ),
-        vec![
-            // Past the critical delays the panels hold only the top row of
-            // "diverges" marks: the legend goes below them.
-            Panel::xy("τd", "λ₁", left)
-                .with_title("λ₁")
-                .with_legend(Legend::LowerRight),
-            Panel::xy("τd", "err_λ₁", right)
-                .with_title("err_λ₁")
-                .with_legend(Legend::LowerRight),
-        ],
-    );
-    let critical = |c: Option<f64>| c.map_or("none".to_string(), |c| format!("{c:.4e}"));
-    let ran = |s: &DesignSweep<Parameters>| s.points.iter().filter(|p| p.hybrid.is_ok()).count();
-    let t = &d.plain.settings;
-    FigureEntry {
-        figure,
-        caption: caption.into(),
-        notes: format!(
-            "{} delays from 0 to {}; the delay as its Padé approximant of order {}; lead compensator a = {}, T = {}. Critical delay {} without and {} with lead (the loop of the interface and the physical piece's inertia); past it the hybrid is refused before integration as diverging ({} of {} points without lead ran, {} with lead). Each run τ to {} after a transient of {} (the λ1 sweeps' settings), ±1σ from {} blocks.",
-            d.plain.points.len(),
-            d.plain.points.last().map_or(0.0, |p| p.value),
-            d.plain.base.get("pade_order").unwrap_or(0.0),
-            d.lead.base.get("lead_ratio").unwrap_or(f64::NAN),
-            d.lead.base.get("lead_time").unwrap_or(f64::NAN),
-            critical(d.critical_delay),
-            critical(d.critical_delay_lead),
-            ran(&d.plain),
-            d.plain.points.len(),
-            ran(&d.lead),
-            t.t_end,
-            t.transient,
-            t.blocks,
-        ),
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -256,7 +104,7 @@ mod tests {
     /// The critical delays are the interface report's (1.086e-3 without,
     /// 4.8e-4 with the default lead: the lead raises the gain at the
     /// crossover), the grid spans past them, and the points past them are
-    /// "diverges" in the figure, the others numbers.
+    /// refused (failed points), the others run.
     #[test]
     fn points_past_the_critical_delay_diverge_and_the_rest_run() {
         let point = PointSettings {
@@ -286,14 +134,5 @@ mod tests {
         assert_eq!(ran(&d.lead), [true, true, false, false]);
         let failed = d.plain.points[3].hybrid.as_ref().unwrap_err();
         assert!(failed.message.contains("unstable hybrid"), "{failed:?}");
-        let entry = delay_figure_entry(&d, "caption");
-        let csv = crate::output::plot::csv_string(&entry.figure);
-        assert!(csv.contains("hybrid diverges,0.002,"), "{csv}");
-        assert!(
-            csv.contains("hybrid, lead, diverges\",0.0006,")
-                || csv.contains("hybrid, lead, diverges,0.0006,"),
-            "{csv}"
-        );
-        assert!(!csv.contains("NaN"));
     }
 }

@@ -61,7 +61,7 @@ pub(super) fn build(spec: &FigureSpec, rep: &Reproduction) -> Option<FigureEntry
         Draw::Delay => rep
             .delay
             .as_ref()
-            .map(|d| crate::study::delay_figure::delay_figure_entry(d, caption)),
+            .map(|d| super::delay::delay_figure_entry(d, caption)),
     }
 }
 

@@ -19,6 +19,7 @@ use crate::study::reproduce::{Case, Plan, Reproduction, Start};
 use std::collections::BTreeSet;
 
 mod claims;
+mod delay;
 mod draw;
 mod showcase;
 
