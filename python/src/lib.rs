@@ -692,20 +692,7 @@ fn choices_json(model: &str) -> Vec<serde_json::Value> {
         .iter()
         .filter(|m| m.name == model)
         .flat_map(|m| m.choices.iter())
-        .map(|c| {
-            let options: Vec<serde_json::Value> = c
-                .options
-                .iter()
-                .map(|(name, about)| serde_json::json!({ "name": name, "about": about }))
-                .collect();
-            serde_json::json!({
-                "name": c.name,
-                "meaning": c.meaning,
-                "options": options,
-                "default": c.default,
-                "flag": c.flag(),
-            })
-        })
+        .map(|c| c.to_json())
         .collect()
 }
 

@@ -96,20 +96,7 @@ fn choices_json(model: &ModelInfo) -> Vec<serde_json::Value> {
     model
         .choices
         .iter()
-        .map(|c| {
-            let options: Vec<serde_json::Value> = c
-                .options
-                .iter()
-                .map(|(name, about)| serde_json::json!({ "name": name, "about": about }))
-                .collect();
-            serde_json::json!({
-                "name": c.name,
-                "meaning": c.meaning,
-                "options": options,
-                "default": c.default,
-                "flag": c.flag(),
-            })
-        })
+        .map(|c| c.to_json())
         .collect()
 }
 

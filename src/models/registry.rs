@@ -193,6 +193,23 @@ pub struct ChoiceSpec {
 }
 
 impl ChoiceSpec {
+    /// The description `hybridsim params --json` and Python's `params()`
+    /// give: name, meaning, options (name and what it is), default, flag.
+    pub fn to_json(&self) -> serde_json::Value {
+        let options: Vec<serde_json::Value> = self
+            .options
+            .iter()
+            .map(|(name, about)| serde_json::json!({ "name": name, "about": about }))
+            .collect();
+        serde_json::json!({
+            "name": self.name,
+            "meaning": self.meaning,
+            "options": options,
+            "default": self.default,
+            "flag": self.flag(),
+        })
+    }
+
     /// The option names, in order.
     pub fn names(&self) -> Vec<&'static str> {
         self.options.iter().map(|o| o.0).collect()
