@@ -968,8 +968,21 @@ mod tests {
     }
 
     /// The exact delay and its Padé approximant (the ODE hybrid of the
-    /// interface parts) give the same trajectory to 1e-5 over τ ∈ [50, 100]
-    /// (after their different starts have decayed) at μ̄ = 0.7, τd = 0.02.
+    /// interface parts) give the same trajectory from a command history at
+    /// rest, to 1e-6 over all of τ ∈ [0, 100], at μ̄ = 0.7, τd = 0.02. The
+    /// Padé-8 error `|P(iω) − e^{−iωτd}| ≈ (K!)² x^{2K+1}/((2K)! (2K+1)!)`,
+    /// `x = ωτd` (Baker & Graves-Morris, *Padé Approximants*), is ~1e-47 at
+    /// the forcing and ~1e-22 at `ω = 30`, so what is left is the solvers'
+    /// (rtol = atol = 1e-9). `scripts/exact-delay-check.py` checks both
+    /// against an independent RK4 of the loop written from the physics
+    /// (`r(τ − τd)` from stored steps, and a chain of first-order lags).
+    ///
+    /// The history at rest is the Padé states at zero (they are the delay
+    /// line's content). The ODE hybrid's rigid start is another state: it
+    /// sets `θp″(0) = θp‴(0) = … = 0` although `θc″(0) = μ(0)/A ≠ 0`, which
+    /// takes nonzero Padé states (a command history that never was); from it
+    /// the two differ by ~2e-2 early on (first order in `τd`, whatever the
+    /// Padé order), decaying with the interface's slowest pole.
     ///
     /// With the computed piece the heavier one, `Lc = 0.9` (`B/A = 0.37`,
     /// `hybridsim interface --l-c 0.9` finds no critical delay). At the
@@ -996,25 +1009,29 @@ mod tests {
             tolerances,
             ..StepperOptions::default()
         };
-        let y0 = ode.rigid_start(0.0, 0.0);
-        let mut stepper = make_stepper(Solver::Stiff, &ode, 0.0, &y0, &[], options).unwrap();
-        let pade = sample_at(stepper.as_mut(), &times).unwrap();
+        let run = |y0: &[f64]| {
+            let mut stepper = make_stepper(Solver::Stiff, &ode, 0.0, y0, &[], options).unwrap();
+            sample_at(stepper.as_mut(), &times).unwrap()
+        };
+        let at_rest = run(&vec![0.0; ode.dim()]);
+        let rigid = run(&ode.rigid_start(0.0, 0.0));
         p.set_choice("delay_model", "exact").unwrap();
         assert!(p.wants_exact_delay());
         let exact = sample_exact_delay(&p, (0.0, 0.0), &times, Solver::Stiff, tolerances).unwrap();
-        // The two start differently: the ODE hybrid's rigid start puts the
-        // Padé states where they would be had θp always followed θc; the
-        // delay equation starts from a history at rest. The difference
-        // decays with the interface's slowest pole (−0.27), to ~1e-8 by
-        // τ = 50, so the trajectories are compared over τ ∈ [50, 100].
-        let settled = times.iter().position(|&t| t >= 50.0).unwrap();
-        let worst = (settled..times.len())
-            .map(|i| {
-                let (e, q) = (exact.sample(i), pade.sample(i));
-                (0..4).map(|c| (e[c] - q[c]).abs()).fold(0.0, f64::max)
-            })
-            .fold(0.0, f64::max);
-        assert!(worst < 1e-5, "max difference {worst:e}");
+        let worst = |pade: &crate::integrate::Trajectory, until: f64| {
+            (0..times.len())
+                .filter(|&i| times[i] <= until)
+                .map(|i| {
+                    let (e, q) = (exact.sample(i), pade.sample(i));
+                    (0..4).map(|c| (e[c] - q[c]).abs()).fold(0.0, f64::max)
+                })
+                .fold(0.0, f64::max)
+        };
+        let agreement = worst(&at_rest, 100.0);
+        assert!(agreement < 1e-6, "max difference {agreement:e}");
+        // The rigid start is not the history at rest.
+        let start = worst(&rigid, 5.0);
+        assert!(start > 1e-3, "rigid start {start:e}");
         // The delay is felt: without it the trajectory differs far more.
         p.set("delay", 0.0).unwrap();
         p.set_choice("delay_model", "pade").unwrap();
@@ -1022,10 +1039,10 @@ mod tests {
         let y0 = plain.rigid_start(0.0, 0.0);
         let mut stepper = make_stepper(Solver::Stiff, &plain, 0.0, &y0, &[], options).unwrap();
         let none = sample_at(stepper.as_mut(), &times).unwrap();
-        let effect = (settled..times.len())
+        let effect = (0..times.len())
             .map(|i| (none.sample(i)[2] - exact.sample(i)[2]).abs())
             .fold(0.0, f64::max);
-        assert!(effect > 100.0 * worst, "delay effect {effect:e}");
+        assert!(effect > 100.0 * agreement, "delay effect {effect:e}");
     }
 
     #[test]
