@@ -93,11 +93,7 @@ fn choice_table(model: &ModelInfo) -> String {
 /// The choice parameters as JSON, as the Python package's `params()` gives
 /// them: `[{name, meaning, options: [{name, about}], default, flag}]`.
 fn choices_json(model: &ModelInfo) -> Vec<serde_json::Value> {
-    model
-        .choices
-        .iter()
-        .map(|c| c.to_json())
-        .collect()
+    model.choices.iter().map(|c| c.to_json()).collect()
 }
 
 fn json(model: &ModelInfo) -> serde_json::Value {
