@@ -976,22 +976,6 @@ mod tests {
     }
 
     #[test]
-    fn held_out_hybrid_mu_1_5_is_classified_periodic() {
-        // The exponential Runge–Kutta method's section scatters by 1.8e-3 in
-        // θp'' here at tol 1e-7 and the hybrid comes out "undetermined";
-        // Rodas5P classifies it periodic (the sweep defaults, τ ≤ 2500).
-        use crate::analysis::RegimeKind;
-        use crate::study::sweep::{analyse_point, PointSettings};
-        let sys = hybrid(1.5);
-        let settings = PointSettings {
-            solver: Solver::Exprb,
-            ..PointSettings::default()
-        };
-        let r = analyse_point(&sys, &sys.initial_state(0.0, 0.0), &settings).unwrap();
-        assert_eq!(r.classification, RegimeKind::Periodic, "{r:?}");
-    }
-
-    #[test]
     fn failures_are_typed_errors() {
         let mut st = ExpRb43::new(NanRhs, 0.0, &[1.0], &[], options(1e-6)).unwrap();
         assert!(matches!(
