@@ -46,6 +46,7 @@ use super::exponential_tableau::{
     node_phi1, sum, Combination, ExponentialTableau, BASIS, HOCHBRUCK_OSTERMANN_4,
 };
 use super::phi::{phi_functions, PhiSet, PhiWorkspace};
+use super::quasi_static::{FastModes, Slaved};
 use super::{StepStats, StepperOptions};
 use crate::error::IntegrationError;
 use crate::linalg::mat_vec;
@@ -192,6 +193,16 @@ pub struct ExponentialRk<S: System> {
     dense_d: Vec<f64>,
     /// Scratch for [`Method::interpolate`], which takes `&self`.
     dense_scratch: RefCell<(PhiSet, PhiSet, PhiWorkspace, Vec<f64>)>,
+    /// The fast modes of `L`, whose coordinates are set in closed form
+    /// ([`super::quasi_static`]).
+    fast: Option<FastModes>,
+    /// Their particular solutions at the step start, at the trial end, and
+    /// at the start of the last accepted step (for dense output).
+    slaved_start: Slaved,
+    slaved_end: Slaved,
+    slaved_dense: Slaved,
+    /// Whether `slaved_start` was carried over from the last step's end.
+    slaved_carried: bool,
 }
 
 /// Exponential Runge–Kutta method of stiff order 4 with an order-3 embedded
@@ -306,7 +317,7 @@ impl<S: System> Adaptive<ExponentialRk<S>> {
             k,
             z_prev: z.clone(),
             z,
-            l,
+            l: l.clone(),
             start_valid: false,
             f0: vec![0.0; m],
             n0: vec![0.0; m],
@@ -338,6 +349,11 @@ impl<S: System> Adaptive<ExponentialRk<S>> {
                 PhiWorkspace::new(n),
                 vec![0.0; 4 * n],
             )),
+            fast: FastModes::new(n, &l),
+            slaved_start: Slaved::default(),
+            slaved_end: Slaved::default(),
+            slaved_dense: Slaved::default(),
+            slaved_carried: false,
             plan,
         };
         Ok(Adaptive::from_method(method, start, Landing::KeepProposal))
@@ -547,6 +563,12 @@ impl<S: System> Method for ExponentialRk<S> {
                 state: self.z[..n].to_vec(),
             });
         }
+        if let Some(fast) = &self.fast {
+            if !self.slaved_carried {
+                fast.slaved(&self.system, tau, &self.z[..n], &mut self.slaved_start);
+            }
+            self.slaved_carried = false;
+        }
         self.start_valid = true;
         Ok(())
     }
@@ -646,6 +668,44 @@ impl<S: System> Method for ExponentialRk<S> {
         };
         ops.apply(&self.plan.output, &mut work.sum, &mut work.z_new);
         ops.apply(&self.plan.error, &mut work.sum, &mut work.err);
+        if let Some(fast) = &self.fast {
+            fast.slaved(&self.system, t0 + h, &work.z_new[..n], &mut self.slaved_end);
+            if k > 0 {
+                // ∇W·Y at both ends, from the start's J0 − L and the end's J1 − L.
+                let (y0, cols0) = self.z.split_at(n);
+                let mut start_coordinate = Vec::new();
+                let mut start_particular = Vec::new();
+                fast.tangent_coordinates(cols0, &mut start_coordinate);
+                fast.tangent_particular(
+                    &self.system,
+                    t0,
+                    y0,
+                    &self.f0[..n],
+                    &self.jac0_minus_l,
+                    cols0,
+                    &mut start_particular,
+                );
+                let t1 = t0 + h;
+                let (y1, cols1) = work.z_new.split_at_mut(n);
+                self.system.rhs(t1, y1, &mut work.f_stage);
+                self.system.jacobian(t1, y1, &mut work.jac);
+                for (j, l) in work.jac.iter_mut().zip(&self.l) {
+                    *j -= l;
+                }
+                let mut particular = Vec::new();
+                fast.tangent_particular(
+                    &self.system,
+                    t1,
+                    y1,
+                    &work.f_stage,
+                    &work.jac,
+                    cols1,
+                    &mut particular,
+                );
+                fast.impose_tangent(&start_coordinate, &start_particular, h, &particular, cols1);
+            }
+            fast.impose(&self.slaved_start, h, &mut self.slaved_end, &mut work.z_new[..n]);
+        }
         self.work = work;
         Ok(true)
     }
@@ -667,6 +727,12 @@ impl<S: System> Method for ExponentialRk<S> {
             self.dense_d[i * n..(i + 1) * n].copy_from_slice(&self.work.d[i * m..i * m + n]);
         }
         self.z.copy_from_slice(&self.work.z_new);
+        if self.fast.is_some() {
+            // The last step's start serves its dense output; its end is the next start.
+            std::mem::swap(&mut self.slaved_dense, &mut self.slaved_start);
+            std::mem::swap(&mut self.slaved_start, &mut self.slaved_end);
+            self.slaved_carried = true;
+        }
         self.start_valid = false;
     }
 
@@ -742,6 +808,11 @@ impl<S: System> Method for ExponentialRk<S> {
             for (o, x) in out[..n].iter_mut().zip(v.iter()) {
                 *o += theta * h * x;
             }
+        }
+        if let Some(fast) = &self.fast {
+            let mut at = Slaved::default();
+            fast.slaved(&self.system, t, &out[..n], &mut at);
+            fast.impose(&self.slaved_dense, t - t_prev, &mut at, &mut out[..n]);
         }
     }
 }
@@ -885,8 +956,11 @@ mod tests {
             for i in 0..n {
                 let fd = (fp.state()[i] - fm.state()[i]) / (2.0 * eps);
                 let exact = tangent[c * n + i];
+                // The fast coordinate's tangent leaves out ∇N″/λ³ (quasi_static),
+                // which shows in θp″ (the fast mode's eigenvector) at ~5·10⁻⁶.
+                let tolerance = if i == 4 { 1e-5 } else { 1e-6 };
                 assert!(
-                    (fd - exact).abs() < 1e-6 * (1.0 + exact.abs()),
+                    (fd - exact).abs() < tolerance * (1.0 + exact.abs()),
                     "∂y{i}/∂y0_{c}: tangent {exact}, finite difference {fd}"
                 );
             }

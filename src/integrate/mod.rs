@@ -27,6 +27,7 @@ pub mod exponential;
 pub mod exponential_rosenbrock;
 pub mod exponential_tableau;
 pub(crate) mod phi;
+pub mod quasi_static;
 pub mod rosenbrock;
 pub mod rosenbrock_tableau;
 pub mod tableau;
