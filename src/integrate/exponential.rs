@@ -77,6 +77,10 @@ struct Plan {
     stages: Vec<Row>,
     output: Row,
     error: Row,
+    /// `2φ2 − 2φ3` and `2φ3 − φ2` at `hL`: the weights of `N(τ1) − N(τ0)` and
+    /// `h N′(τ1)` in the end-point quadrature of the error estimate.
+    end_value: usize,
+    end_slope: usize,
 }
 
 impl Plan {
@@ -130,12 +134,16 @@ impl Plan {
             }
         }
         let error = row(&e[..s], sum(&e[..s]));
+        let end_value = intern([0.0, 0.0, 0.0, 0.0, 2.0, -2.0]).unwrap_or(0);
+        let end_slope = intern([0.0, 0.0, 0.0, 0.0, -1.0, 2.0]).unwrap_or(0);
         Plan {
             combinations,
             f0_coefficients,
             stages,
             output,
             error,
+            end_value,
+            end_slope,
         }
     }
 }
@@ -477,6 +485,79 @@ impl<S: System> ExponentialRk<S> {
         Ok(())
     }
 
+    /// Error estimate against the quadrature through `N(τ0)`, `N(τ1)`, `N′(τ1)`
+    /// (exact for quadratics, not cubics, unlike the method's `c = 0, ½, 1`):
+    ///
+    /// `ŷ1 = y0 + h φ1 f0 + h (2φ2 − 2φ3)(N(τ1, y1) − N0) + h² (2φ3 − φ2) N′(τ1, y1)`,
+    ///
+    /// `err = y1 − ŷ1` without its fast coordinates (set in closed form, not by
+    /// the step), in `work.err`; `work.z_new` holds `y1`.
+    fn end_point_estimate(&self, t0: f64, h: f64, work: &mut Workspace) {
+        let (n, k) = (self.n, self.k);
+        let m = n * (1 + k);
+        let t1 = t0 + h;
+        let y1 = &work.z_new[..n];
+        let mut f1 = vec![0.0; n];
+        self.system.rhs(t1, y1, &mut f1);
+        let mut jac = vec![0.0; n * n];
+        self.system.jacobian(t1, y1, &mut jac);
+        for (j, l) in jac.iter_mut().zip(&self.l) {
+            *j -= l;
+        }
+        let mut sparse = Vec::new();
+        for (idx, v) in jac.iter().enumerate() {
+            if *v != 0.0 {
+                sparse.push((idx / n, idx % n, *v));
+            }
+        }
+        let mut d_end = vec![0.0; m];
+        self.nonlinearity(&work.z_new, &f1, &sparse, &mut d_end);
+        for (x, n0) in d_end.iter_mut().zip(&self.n0) {
+            *x -= n0;
+        }
+        // N′ = (J − L) f + ∂_τ f; for a tangent column (D_Y J) f + (J − L) J Y + ∂_τJ Y.
+        let mut slope = vec![0.0; m];
+        self.system.time_derivative(t1, y1, &mut slope[..n]);
+        let row = |mat: &[f64], i: usize, v: &[f64]| -> f64 {
+            mat[i * n..(i + 1) * n].iter().zip(v).map(|(a, b)| a * b).sum()
+        };
+        for i in 0..n {
+            slope[i] += row(&jac, i, &f1);
+        }
+        if k > 0 {
+            let mut jac_tau = vec![0.0; n * n];
+            self.system.jacobian_time_derivative(t1, y1, &mut jac_tau);
+            let mut dj = vec![0.0; n * n];
+            let mut jy = vec![0.0; n];
+            for c in 0..k {
+                let col = &work.z_new[(1 + c) * n..(2 + c) * n];
+                self.system.jacobian_directional(t1, y1, col, &mut dj);
+                for (i, x) in jy.iter_mut().enumerate() {
+                    *x = row(&jac, i, col) + row(&self.l, i, col);
+                }
+                for i in 0..n {
+                    slope[(1 + c) * n + i] = row(&dj, i, &f1) + row(&jac, i, &jy) + row(&jac_tau, i, col);
+                }
+            }
+        }
+        // err = h Σ b_i D_i − h C_v D_end − h² C_s N′, where y1 − y0 − h φ1 f0 = h Σ b_i D_i.
+        let nn = n * n;
+        let matrix = |c: usize| &self.current[c * nn..(c + 1) * nn];
+        for ((e, z1), z0) in work.err.iter_mut().zip(&work.z_new).zip(&self.z) {
+            *e = z1 - z0;
+        }
+        if let Some(slot) = self.plan.output.f0 {
+            for (e, p) in work.err.iter_mut().zip(&work.f0_products[slot * m..(slot + 1) * m]) {
+                *e -= h * p;
+            }
+        }
+        add_product(n, matrix(self.plan.end_value), -h, &d_end, &mut work.err);
+        add_product(n, matrix(self.plan.end_slope), -h * h, &slope, &mut work.err);
+        if let Some(fast) = &self.fast {
+            fast.project_out(&mut work.err);
+        }
+    }
+
     /// Grid level and step size at or below `h_abs`.
     fn grid(h_abs: f64) -> (i64, f64) {
         let level = (LEVELS_PER_OCTAVE * h_abs.log2()).floor();
@@ -667,7 +748,11 @@ impl<S: System> Method for ExponentialRk<S> {
             d: &work.d,
         };
         ops.apply(&self.plan.output, &mut work.sum, &mut work.z_new);
-        ops.apply(&self.plan.error, &mut work.sum, &mut work.err);
+        if std::env::var_os("HS_OLDEST").is_some() {
+            ops.apply(&self.plan.error, &mut work.sum, &mut work.err);
+        } else {
+            self.end_point_estimate(t0, h, &mut work);
+        }
         if let Some(fast) = &self.fast {
             fast.slaved(&self.system, t0 + h, &work.z_new[..n], &mut self.slaved_end);
             if k > 0 {
