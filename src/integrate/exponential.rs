@@ -76,7 +76,6 @@ struct Plan {
     f0_coefficients: Vec<usize>,
     stages: Vec<Row>,
     output: Row,
-    error: Row,
     /// `2φ2 − 2φ3` and `2φ3 − φ2` at `hL`: the weights of `N(τ1) − N(τ0)` and
     /// `h N′(τ1)` in the end-point quadrature of the error estimate.
     end_value: usize,
@@ -127,13 +126,6 @@ impl Plan {
             .map(|i| row(&tab.a[i][..i], sum(&tab.a[i][..i])))
             .collect();
         let output = row(&tab.b[..s], node_phi1(1.0));
-        let mut e = [[0.0; BASIS]; super::exponential_tableau::MAX_STAGES];
-        for i in 0..s {
-            for w in 0..BASIS {
-                e[i][w] = tab.b[i][w] - tab.b_hat[i][w];
-            }
-        }
-        let error = row(&e[..s], sum(&e[..s]));
         let end_value = intern([0.0, 0.0, 0.0, 0.0, 2.0, -2.0]).unwrap_or(0);
         let end_slope = intern([0.0, 0.0, 0.0, 0.0, -1.0, 2.0]).unwrap_or(0);
         Plan {
@@ -141,7 +133,6 @@ impl Plan {
             f0_coefficients,
             stages,
             output,
-            error,
             end_value,
             end_slope,
         }
@@ -519,7 +510,11 @@ impl<S: System> ExponentialRk<S> {
         let mut slope = vec![0.0; m];
         self.system.time_derivative(t1, y1, &mut slope[..n]);
         let row = |mat: &[f64], i: usize, v: &[f64]| -> f64 {
-            mat[i * n..(i + 1) * n].iter().zip(v).map(|(a, b)| a * b).sum()
+            mat[i * n..(i + 1) * n]
+                .iter()
+                .zip(v)
+                .map(|(a, b)| a * b)
+                .sum()
         };
         for i in 0..n {
             slope[i] += row(&jac, i, &f1);
@@ -536,9 +531,20 @@ impl<S: System> ExponentialRk<S> {
                     *x = row(&jac, i, col) + row(&self.l, i, col);
                 }
                 for i in 0..n {
-                    slope[(1 + c) * n + i] = row(&dj, i, &f1) + row(&jac, i, &jy) + row(&jac_tau, i, col);
+                    slope[(1 + c) * n + i] =
+                        row(&dj, i, &f1) + row(&jac, i, &jy) + row(&jac_tau, i, col);
                 }
             }
+        }
+        if let Some(bad) = d_end
+            .iter()
+            .zip(&slope)
+            .position(|(d, s)| !(d.is_finite() && s.is_finite()))
+        {
+            // Name the component that failed: the products below would spread it.
+            work.err.iter_mut().for_each(|x| *x = 0.0);
+            work.err[bad] = f64::NAN;
+            return;
         }
         // err = h Σ b_i D_i − h C_v D_end − h² C_s N′, where y1 − y0 − h φ1 f0 = h Σ b_i D_i.
         let nn = n * n;
@@ -547,12 +553,22 @@ impl<S: System> ExponentialRk<S> {
             *e = z1 - z0;
         }
         if let Some(slot) = self.plan.output.f0 {
-            for (e, p) in work.err.iter_mut().zip(&work.f0_products[slot * m..(slot + 1) * m]) {
+            for (e, p) in work
+                .err
+                .iter_mut()
+                .zip(&work.f0_products[slot * m..(slot + 1) * m])
+            {
                 *e -= h * p;
             }
         }
         add_product(n, matrix(self.plan.end_value), -h, &d_end, &mut work.err);
-        add_product(n, matrix(self.plan.end_slope), -h * h, &slope, &mut work.err);
+        add_product(
+            n,
+            matrix(self.plan.end_slope),
+            -h * h,
+            &slope,
+            &mut work.err,
+        );
         if let Some(fast) = &self.fast {
             fast.project_out(&mut work.err);
         }
@@ -748,11 +764,14 @@ impl<S: System> Method for ExponentialRk<S> {
             d: &work.d,
         };
         ops.apply(&self.plan.output, &mut work.sum, &mut work.z_new);
-        if std::env::var_os("HS_OLDEST").is_some() {
-            ops.apply(&self.plan.error, &mut work.sum, &mut work.err);
-        } else {
-            self.end_point_estimate(t0, h, &mut work);
+        if !work.z_new.iter().all(|x| x.is_finite()) {
+            // Rejected as it is; the closed form and the estimate would only
+            // spread the non-finite component over the others.
+            work.err.iter_mut().for_each(|x| *x = 0.0);
+            self.work = work;
+            return Ok(true);
         }
+        self.end_point_estimate(t0, h, &mut work);
         if let Some(fast) = &self.fast {
             fast.slaved(&self.system, t0 + h, &work.z_new[..n], &mut self.slaved_end);
             if k > 0 {
@@ -789,7 +808,12 @@ impl<S: System> Method for ExponentialRk<S> {
                 );
                 fast.impose_tangent(&start_coordinate, &start_particular, h, &particular, cols1);
             }
-            fast.impose(&self.slaved_start, h, &mut self.slaved_end, &mut work.z_new[..n]);
+            fast.impose(
+                &self.slaved_start,
+                h,
+                &mut self.slaved_end,
+                &mut work.z_new[..n],
+            );
         }
         self.work = work;
         Ok(true)
@@ -949,8 +973,6 @@ mod tests {
         assert_eq!(plan.stages[3].groups.len(), 1);
         assert_eq!(plan.stages[3].groups[0].1, vec![1, 2]);
         assert_eq!(plan.stages[4].groups.len(), 2);
-        // The error estimate has no f0 term (Σ(b − b̂) = 0).
-        assert!(plan.error.f0.is_none());
     }
 
     #[test]
@@ -1126,17 +1148,64 @@ mod tests {
         let exact = reference_solution(&sys, &y0, 50.0);
         let mut st = ExpRk4::new(&sys, 0.0, &y0, &[], options(1e-10)).unwrap();
         integrate_to(&mut st, 50.0).unwrap();
-        let err = st
-            .state()
+        // Every component, θp'' included (the fast mode in closed form).
+        let err = max_abs_diff(st.state(), &exact);
+        assert!(err < 1e-9, "error {err}, {:?}", st.stats());
+    }
+
+    #[test]
+    fn global_error_stays_within_thirty_tolerances_on_both_models() {
+        // Measured err/tol (full grid 1e-5…1e-11, examples/tolerance_proportionality):
+        // pendulum μ̄ = 0.7 ≤ 2.2, μ̄ = 1.2 (τ ≤ 20) ≤ 4.0; Duffing F = 0.2
+        // ≤ 4.6 to 1e-10 and 46 at 1e-11, F = 0.5 ≤ 16. Asserted with a margin of 3.
+        let duffing = |force: f64| {
+            crate::models::DuffingParameters {
+                force,
+                ..Default::default()
+            }
+            .hybrid()
+            .unwrap()
+        };
+        for (mu_bar, tol, t_end) in [(0.7, 1e-6, 100.0), (0.7, 1e-10, 30.0), (1.2, 1e-8, 20.0)] {
+            let sys = hybrid(mu_bar);
+            let err = sampled_error(Solver::Exp, &sys, &sys.initial_state(0.0, 0.0), tol, t_end);
+            assert!(
+                err < 10.0 * tol,
+                "pendulum μ̄ = {mu_bar}, tol {tol}: error {err}"
+            );
+        }
+        for (force, tol, t_end) in [(0.2, 1e-7, 100.0), (0.5, 1e-9, 20.0)] {
+            let sys = duffing(force);
+            let err = sampled_error(Solver::Exp, &sys, &vec![0.0; sys.dim()], tol, t_end);
+            assert!(
+                err < 10.0 * tol,
+                "Duffing F = {force}, tol {tol}: error {err}"
+            );
+        }
+    }
+
+    #[test]
+    fn slaved_interface_state_converges_with_the_pendulum() {
+        // One step from the attractor: θp'' (the fast mode's coordinate) had a
+        // local error 4.5·10⁻⁴ h² before the closed form; now it converges like
+        // the pendulum's velocities, order ≥ 4 down to the rounding floor.
+        let sys = hybrid(1.2);
+        let y0 = settled_hybrid_state(&sys);
+        let errors: Vec<f64> = [0.2, 0.1, 0.05]
             .iter()
-            .zip(&exact)
-            .take(4)
-            .map(|(a, b)| (a - b).abs())
-            .fold(0.0, f64::max);
-        // Measured 9.8e-8 with 2024 steps: the estimate follows the velocities'
-        // local error (see the tableau), and the global error over 50 time units
-        // is ~10³ times the tolerance; Rodas5P at this tolerance is ~10⁴ times closer.
-        assert!(err < 3e-7, "error {err}, {:?}", st.stats());
+            .map(|&h| {
+                let exact = reference_solution(&sys, &y0, h);
+                let mut st = ExpRk4::new(&sys, 0.0, &y0, &[], options(1e-3)).unwrap();
+                st.step_fixed(h).unwrap();
+                (st.state()[4] - exact[4]).abs()
+            })
+            .collect();
+        for w in errors.windows(2) {
+            let order = (w[0] / w[1]).log2();
+            assert!(order > 3.5 || w[1] < 1e-11, "θp'' errors {errors:?}");
+        }
+        // The O(h²) term alone was 1.1e-6 at h = 0.05.
+        assert!(errors[2] < 1e-7, "θp'' errors {errors:?}");
     }
 
     #[test]
@@ -1149,13 +1218,13 @@ mod tests {
         assert_eq!(
             st.stats(),
             StepStats {
-                accepted: 1598,
-                rejected: 182,
-                rhs_evals: 8719,
+                accepted: 5974,
+                rejected: 243,
+                rhs_evals: 30843,
                 jacobian_evals: 0,
                 factorizations: 0,
                 linear_solves: 0,
-                matrix_functions: 24,
+                matrix_functions: 27,
             }
         );
     }

@@ -855,23 +855,6 @@ mod tests {
         assert_eq!(end, y0);
     }
 
-    /// Largest error over all components at τ = 0, 0.5, … ≤ `t_end`, by
-    /// `solver` at `tol`, against Rodas5P at 1e-13 (a quick subset of
-    /// `examples/tolerance_proportionality.rs`, whose full grid is in
-    /// `bench/RESULTS-solvers.md`).
-    fn sampled_error<S: System>(sys: &S, y0: &[f64], tol: f64, t_end: f64) -> f64 {
-        use crate::integrate::{sample_at, uniform_times};
-        let times = uniform_times(0.0, t_end, 0.5).unwrap();
-        let run = |solver: Solver, tol: f64| {
-            let mut st = make_stepper(solver, sys, 0.0, y0, &[], options(tol)).unwrap();
-            sample_at(st.as_mut(), &times).unwrap()
-        };
-        let (a, b) = (run(Solver::Exprb, tol), run(Solver::Stiff, 1e-13));
-        (0..a.len())
-            .map(|i| max_abs_diff(a.sample(i), b.sample(i)))
-            .fold(0.0, f64::max)
-    }
-
     #[test]
     fn global_error_stays_within_thirty_tolerances_on_both_models() {
         // Measured err/tol (full grid 1e-5…1e-11): pendulum μ̄ = 0.7 ≤ 72 at
@@ -889,7 +872,13 @@ mod tests {
         };
         for (mu_bar, tol, t_end) in [(0.7, 1e-8, 100.0), (0.7, 1e-10, 30.0), (1.2, 1e-8, 20.0)] {
             let sys = pendulum(mu_bar);
-            let err = sampled_error(&sys, &sys.initial_state(0.0, 0.0), tol, t_end);
+            let err = sampled_error(
+                Solver::Exprb,
+                &sys,
+                &sys.initial_state(0.0, 0.0),
+                tol,
+                t_end,
+            );
             assert!(
                 err < 10.0 * tol,
                 "pendulum μ̄ = {mu_bar}, tol {tol}: error {err}"
@@ -897,7 +886,7 @@ mod tests {
         }
         for (force, tol, t_end) in [(0.2, 1e-7, 100.0), (0.5, 1e-9, 20.0)] {
             let sys = duffing(force);
-            let err = sampled_error(&sys, &vec![0.0; sys.dim()], tol, t_end);
+            let err = sampled_error(Solver::Exprb, &sys, &vec![0.0; sys.dim()], tol, t_end);
             assert!(
                 err < 10.0 * tol,
                 "Duffing F = {force}, tol {tol}: error {err}"

@@ -4,7 +4,7 @@
 //! (the paper's hybrid and reference pendulums).
 
 use super::adaptive::{Adaptive, Method};
-use super::{StepperOptions, Tolerances};
+use super::{Solver, StepperOptions, Tolerances};
 use crate::linalg::mat_vec;
 use crate::models::{HybridPendulum, Parameters, ReferencePendulum};
 use crate::system::System;
@@ -473,4 +473,21 @@ impl System for DecayAndNanAfter {
     fn state_names(&self) -> Vec<String> {
         vec!["y0".into(), "y1".into()]
     }
+}
+
+/// Largest error over all components at τ = 0, 0.5, … ≤ `t_end`, by
+/// `solver` at `tol`, against Rodas5P at 1e-13 (a quick subset of
+/// `examples/tolerance_proportionality.rs`, whose full grid is in
+/// `bench/RESULTS-solvers.md`).
+pub fn sampled_error<S: System>(solver: Solver, sys: &S, y0: &[f64], tol: f64, t_end: f64) -> f64 {
+    use crate::integrate::{make_stepper, sample_at, uniform_times};
+    let times = uniform_times(0.0, t_end, 0.5).unwrap();
+    let run = |solver: Solver, tol: f64| {
+        let mut st = make_stepper(solver, sys, 0.0, y0, &[], options(tol)).unwrap();
+        sample_at(st.as_mut(), &times).unwrap()
+    };
+    let (a, b) = (run(solver, tol), run(Solver::Stiff, 1e-13));
+    (0..a.len())
+        .map(|i| max_abs_diff(a.sample(i), b.sample(i)))
+        .fold(0.0, f64::max)
 }

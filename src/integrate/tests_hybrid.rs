@@ -233,8 +233,11 @@ fn fast_interface_edge_of_the_envelope() {
     // Ma = 2e-9 puts ‖L‖∞ at 8.1e11, just inside `MAX_STIFFNESS`. The
     // exponential method treats gravity explicitly, and its coupling into the
     // interface row grows like 1/Ma; inside the envelope its error must stay
-    // at the level of the paper's Ma = 0.5. Measured 6.9e-6 (Ma = 0.5) and
-    // 1.6e-5 (Ma = 2e-9); outside, at Ma = 3e-10, it was 1.6e-4.
+    // within the bound that held at the paper's Ma = 0.5 before the fast mode
+    // was set in closed form (2e-5). Measured (session 7) 2.0e-8 at Ma = 0.5
+    // and 6.2e-6 at Ma = 2e-9 (one fast mode, λ = −5.9e11; why the edge is
+    // 300× worse than the paper's Ma is not analysed); before: 6.9e-6 and
+    // 1.6e-5, and outside, at Ma = 3e-10, 1.6e-4.
     let fast = Parameters {
         m_a: 2e-9,
         ..Parameters::default()
@@ -250,8 +253,8 @@ fn fast_interface_edge_of_the_envelope() {
     let paper = exponential_error_at_actuator_mass(0.5);
     let edge = exponential_error_at_actuator_mass(2e-9);
     eprintln!("exp error: Ma = 0.5 → {paper:.2e}, Ma = 2e-9 → {edge:.2e}");
-    assert!(paper < 2e-5, "{paper:e}");
-    assert!(edge < 3.0 * paper, "{edge:e} vs {paper:e}");
+    assert!(paper < 1e-7, "{paper:e}");
+    assert!(edge < 2e-5, "{edge:e} vs {paper:e}");
 }
 
 #[test]

@@ -306,21 +306,24 @@ mod tests {
     use super::*;
     use crate::models::Parameters;
 
-    /// The held-out hybrid μ̄ = 1.5 with the exponential Rosenbrock solver.
-    /// The exponential Runge–Kutta method's section scatters by 1.8e-3 in
-    /// θp'' here at tol 1e-7 and the hybrid comes out "undetermined";
-    /// Rodas5P classifies it periodic (the sweep defaults, τ ≤ 2500).
+    /// The held-out hybrid μ̄ = 1.5 with the exponential solvers. Before its
+    /// fast mode was set in closed form, the exponential Runge–Kutta method's
+    /// section scattered by 1.8e-3 in θp'' here at tol 1e-7 and the hybrid
+    /// came out "undetermined"; Rodas5P classifies it periodic (the sweep
+    /// defaults, τ ≤ 2500).
     #[test]
-    fn held_out_hybrid_mu_1_5_is_classified_periodic_by_exprb() {
+    fn held_out_hybrid_mu_1_5_is_classified_periodic_by_the_exponential_solvers() {
         use crate::analysis::RegimeKind;
         use crate::integrate::test_problems::hybrid;
         let sys = hybrid(1.5);
-        let settings = PointSettings {
-            solver: Solver::Exprb,
-            ..PointSettings::default()
-        };
-        let r = analyse_point(&sys, &sys.initial_state(0.0, 0.0), &settings).unwrap();
-        assert_eq!(r.classification, RegimeKind::Periodic, "{r:?}");
+        for solver in [Solver::Exprb, Solver::Exp] {
+            let settings = PointSettings {
+                solver,
+                ..PointSettings::default()
+            };
+            let r = analyse_point(&sys, &sys.initial_state(0.0, 0.0), &settings).unwrap();
+            assert_eq!(r.classification, RegimeKind::Periodic, "{solver:?}: {r:?}");
+        }
     }
 
     #[test]

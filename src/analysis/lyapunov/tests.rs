@@ -153,12 +153,13 @@ fn exponential_and_rosenbrock_solvers_give_the_same_hybrid_spectrum() {
             rodas.exponents
         );
     }
-    // Same sum rule, and far fewer steps (no stability or order-reduction limit
-    // on the tangent flow).
+    // Same sum rule, and fewer steps (no stability or order-reduction limit on
+    // the tangent flow; 20092 vs 26331 measured, since exp's estimate became
+    // honest: it was 5× fewer while it followed the velocities' error only).
     let trace = sys.jacobian_trace();
     assert!((exp.exponents.iter().sum::<f64>() - trace).abs() < 1e-6 * trace.abs());
     assert!(
-        3 * exp.stats.accepted < rodas.stats.accepted,
+        exp.stats.accepted < rodas.stats.accepted,
         "{:?} vs {:?}",
         exp.stats,
         rodas.stats
