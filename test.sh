@@ -5,11 +5,15 @@
 # package (python/) and its tests in a virtual environment.
 set -euo pipefail
 cd "$(dirname "$0")"
-cargo test --locked
+# Doc tests are compiled by rustdoc, which does not take the test profile's
+# opt-level: unoptimised, the examples that integrate (Lorenz's spectrum in
+# lib.rs) spend longer running than compiling them optimised takes.
+RUSTDOCFLAGS="-C opt-level=1 ${RUSTDOCFLAGS:-}" cargo test --locked
 cargo check --locked --lib --no-default-features
 
 # Python: a virtual environment (reused if present) with the test
-# dependencies, the package built from this tree (maturin, release profile),
+# dependencies, the package built from this tree (maturin, the `pyext`
+# profile of Cargo.toml: a release build with cheaper settings, see there),
 # and pytest, whose identity tests run the binary `cargo test` just built.
 venv="${HYBRIDSIM_VENV:-.venv-test}"
 [ -x "$venv/bin/python" ] || python3 -m venv "$venv"
@@ -18,5 +22,6 @@ venv="$(cd "$venv" && pwd)"
 export PATH="$venv/bin:$PATH"
 "$venv/bin/python" -m pip install -q --disable-pip-version-check \
   maturin pytest numpy pandas matplotlib "dask[distributed]" mypy
-"$venv/bin/python" -m pip install -q --disable-pip-version-check --no-build-isolation --force-reinstall --no-deps ./python
+MATURIN_PEP517_ARGS="--profile pyext" \
+  "$venv/bin/python" -m pip install -q --disable-pip-version-check --no-build-isolation --force-reinstall --no-deps ./python
 HYBRIDSIM_BIN="$PWD/target/debug/hybridsim" "$venv/bin/python" -m pytest -q -p no:cacheprovider python/tests
