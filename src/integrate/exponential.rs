@@ -8,20 +8,37 @@
 //!
 //! ```text
 //! Y_i = y0 + h [ c_i φ1(c_i hL) f0 + Σ_{1<j<i} a_ij(hL) D_j ]
-//! y1  = y0 + h [ φ1(hL) f0 + Σ_{j>1} b_j(hL) D_j ],     err = h Σ_j (b_j − b̂_j)(hL) D_j
+//! y1  = y0 + h [ φ1(hL) f0 + Σ_{j>1} b_j(hL) D_j ]
 //! ```
 //!
 //! (the rows of `a` sum to `c_i φ1(c_i hL)`, which turns the `N_1` terms into `f0`).
 //! `L` is treated exactly, so the stiff interface mode of the hybrid pendulum
 //! (eigenvalue ≈ −2365, all in `L`) limits neither stability nor accuracy, and
 //! the pendulum's variables show **no order reduction** (order 4 measured over
-//! h|λ| = 30…240): the step is set by the pendulum alone. The interface's
-//! internal state θp'' (the stiff mode's quasi-static response) carries a small
-//! local error of order h²/λ², which the error estimate does not see (see the tableau).
-//! Nothing is factored or solved; a step costs matrix–vector products with
-//! `n × n` coefficient matrices and five evaluations of `f`. Step-size control
-//! is the shared loop [`Adaptive`], to which the method offers only step sizes
-//! on its grid ([`Method::admissible_step`]).
+//! h|λ| = 30…240): the step is set by the pendulum alone. Nothing is factored
+//! or solved; a step costs matrix–vector products with `n × n` coefficient
+//! matrices and five evaluations of `f`. Step-size control is the shared loop
+//! [`Adaptive`], to which the method offers only step sizes on its grid
+//! ([`Method::admissible_step`]).
+//!
+//! # Fast modes in closed form
+//! The method integrates the nonlinearity by a quadratic through its stages,
+//! so a fast mode's coordinate (the interface's θp'') gets the slope `n′(τ1)`
+//! of that quadratic, wrong by `O(h² n‴)`: a local error `4.5·10⁻⁴ h²` in
+//! θp'' on the hybrid pendulum, for every stiffness. After each step (and at
+//! each dense-output time) the fast coordinates are therefore set from their
+//! closed form, the outer expansion `W = −Σ_k n^{(k)}/λ^{k+1}` with the
+//! derivatives from the system along the flow ([`super::quasi_static`]).
+//!
+//! # Error estimate
+//! Against the quadrature through `N(τ0)`, `N(τ1, y1)` and `N′(τ1, y1)`
+//! (exact for quadratics, not cubics; the method's nodes `0, ½, 1` are exact
+//! for cubics), in `end_point_estimate`: a genuine order-3
+//! estimate with the fast coordinates projected out. The five-stage
+//! embedding `b̂` of the tableau compares stages at the same node `c = ½`;
+//! it is blind to a nonlinearity that depends on time only and, on the
+//! hybrid, is of the main solution's own order, so the global error ran to
+//! `10²–10⁵ ×` the tolerance; it is no longer used.
 //!
 //! # Coefficient matrices and step sizes
 //! The coefficients are matrix functions of `hL`, computed by
@@ -35,8 +52,10 @@
 //! # Tangent columns
 //! The variational equations `Y' = J Y = L Y + (J − L) Y` have the same linear
 //! part; the method is applied to the augmented system `(y, Y)` with the
-//! nonlinearity `(N(y), (J(y) − L) Y)`. The tangent is thus exactly the
-//! derivative of the discrete flow `y0 ↦ y1`.
+//! nonlinearity `(N(y), (J(y) − L) Y)`. Their fast coordinates are set by the
+//! derivative of the closed form, `∇W · Y`, to the terms in `N` and `N′`; so
+//! the tangent is the derivative of the discrete flow `y0 ↦ y1` up to the
+//! omitted `ℓᵀ∇N″ Y/λ³` (`5·10⁻⁶` of θp'' in the test).
 
 use std::cell::RefCell;
 use std::collections::HashMap;
