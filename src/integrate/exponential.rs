@@ -1177,30 +1177,11 @@ mod tests {
         // Measured err/tol (full grid 1e-5…1e-11, examples/tolerance_proportionality):
         // pendulum μ̄ = 0.7 ≤ 2.2, μ̄ = 1.2 (τ ≤ 20) ≤ 4.0; Duffing F = 0.2
         // ≤ 4.6 to 1e-10 and 46 at 1e-11, F = 0.5 ≤ 16. Asserted with a margin of 3.
-        let duffing = |force: f64| {
-            crate::models::DuffingParameters {
-                force,
-                ..Default::default()
-            }
-            .hybrid()
-            .unwrap()
-        };
-        for (mu_bar, tol, t_end) in [(0.7, 1e-6, 100.0), (0.7, 1e-10, 30.0), (1.2, 1e-8, 20.0)] {
-            let sys = hybrid(mu_bar);
-            let err = sampled_error(Solver::Exp, &sys, &sys.initial_state(0.0, 0.0), tol, t_end);
-            assert!(
-                err < 10.0 * tol,
-                "pendulum μ̄ = {mu_bar}, tol {tol}: error {err}"
-            );
-        }
-        for (force, tol, t_end) in [(0.2, 1e-7, 100.0), (0.5, 1e-9, 20.0)] {
-            let sys = duffing(force);
-            let err = sampled_error(Solver::Exp, &sys, &vec![0.0; sys.dim()], tol, t_end);
-            assert!(
-                err < 10.0 * tol,
-                "Duffing F = {force}, tol {tol}: error {err}"
-            );
-        }
+        assert_within_ten_tolerances(
+            Solver::Exp,
+            &[(0.7, 1e-6, 100.0), (0.7, 1e-10, 30.0), (1.2, 1e-8, 20.0)],
+            &[(0.2, 1e-7, 100.0), (0.5, 1e-9, 20.0)],
+        );
     }
 
     #[test]

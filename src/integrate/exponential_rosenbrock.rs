@@ -861,37 +861,11 @@ mod tests {
         // 1e-5 and ≤ 10 from 1e-7 on; μ̄ = 1.2 (τ ≤ 20) ≤ 27; Duffing ≤ 40 at
         // 1e-5, ≤ 4.4 from 1e-7 on. Asserted where the bound of 30 holds with a
         // margin of 3 or more; Rodas5P itself reaches 18–20 at 1e-5.
-        let pendulum = |mu_bar: f64| hybrid(mu_bar);
-        let duffing = |force: f64| {
-            crate::models::DuffingParameters {
-                force,
-                ..Default::default()
-            }
-            .hybrid()
-            .unwrap()
-        };
-        for (mu_bar, tol, t_end) in [(0.7, 1e-8, 100.0), (0.7, 1e-10, 30.0), (1.2, 1e-8, 20.0)] {
-            let sys = pendulum(mu_bar);
-            let err = sampled_error(
-                Solver::Exprb,
-                &sys,
-                &sys.initial_state(0.0, 0.0),
-                tol,
-                t_end,
-            );
-            assert!(
-                err < 10.0 * tol,
-                "pendulum μ̄ = {mu_bar}, tol {tol}: error {err}"
-            );
-        }
-        for (force, tol, t_end) in [(0.2, 1e-7, 100.0), (0.5, 1e-9, 20.0)] {
-            let sys = duffing(force);
-            let err = sampled_error(Solver::Exprb, &sys, &vec![0.0; sys.dim()], tol, t_end);
-            assert!(
-                err < 10.0 * tol,
-                "Duffing F = {force}, tol {tol}: error {err}"
-            );
-        }
+        assert_within_ten_tolerances(
+            Solver::Exprb,
+            &[(0.7, 1e-8, 100.0), (0.7, 1e-10, 30.0), (1.2, 1e-8, 20.0)],
+            &[(0.2, 1e-7, 100.0), (0.5, 1e-9, 20.0)],
+        );
     }
 
     #[test]

@@ -491,3 +491,35 @@ pub fn sampled_error<S: System>(solver: Solver, sys: &S, y0: &[f64], tol: f64, t
         .map(|i| max_abs_diff(a.sample(i), b.sample(i)))
         .fold(0.0, f64::max)
 }
+
+/// Assert the sampled error of `solver` (see [`sampled_error`]) below ten
+/// tolerances on the hybrid pendulum from the rigid rest state, cases
+/// `(μ̄, tol, τ_end)`, and on the hybrid Duffing oscillator from zero, cases
+/// `(F, tol, τ_end)`.
+pub fn assert_within_ten_tolerances(
+    solver: Solver,
+    pendulum: &[(f64, f64, f64)],
+    duffing: &[(f64, f64, f64)],
+) {
+    for &(mu_bar, tol, t_end) in pendulum {
+        let sys = hybrid(mu_bar);
+        let err = sampled_error(solver, &sys, &sys.initial_state(0.0, 0.0), tol, t_end);
+        assert!(
+            err < 10.0 * tol,
+            "{solver:?}, pendulum μ̄ = {mu_bar}, tol {tol}: error {err}"
+        );
+    }
+    for &(force, tol, t_end) in duffing {
+        let sys = crate::models::DuffingParameters {
+            force,
+            ..Default::default()
+        }
+        .hybrid()
+        .unwrap();
+        let err = sampled_error(solver, &sys, &vec![0.0; sys.dim()], tol, t_end);
+        assert!(
+            err < 10.0 * tol,
+            "{solver:?}, Duffing F = {force}, tol {tol}: error {err}"
+        );
+    }
+}
