@@ -159,6 +159,19 @@ impl Plan {
 }
 
 /// Buffers of one step attempt, allocated once.
+/// Buffers of `end_point_estimate`, which takes `&self`.
+#[derive(Debug, Clone, Default)]
+struct EndBuffers {
+    f1: Vec<f64>,
+    jac: Vec<f64>,
+    sparse: Vec<(usize, usize, f64)>,
+    d_end: Vec<f64>,
+    slope: Vec<f64>,
+    jac_tau: Vec<f64>,
+    dj: Vec<f64>,
+    jy: Vec<f64>,
+}
+
 struct Workspace {
     /// `D_i` of every stage, `stages × n(1+k)`.
     d: Vec<f64>,
@@ -221,6 +234,7 @@ pub struct ExponentialRk<S: System> {
     slaved_dense: Slaved,
     /// Whether `slaved_start` was carried over from the last step's end.
     slaved_carried: bool,
+    end_buffers: RefCell<EndBuffers>,
 }
 
 /// Exponential Runge–Kutta method of stiff order 4 with an order-3 embedded
@@ -372,6 +386,16 @@ impl<S: System> Adaptive<ExponentialRk<S>> {
             slaved_end: Slaved::default(),
             slaved_dense: Slaved::default(),
             slaved_carried: false,
+            end_buffers: RefCell::new(EndBuffers {
+                f1: vec![0.0; n],
+                jac: vec![0.0; n * n],
+                sparse: Vec::with_capacity(n * n),
+                d_end: vec![0.0; m],
+                slope: vec![0.0; m],
+                jac_tau: vec![0.0; n * n],
+                dj: vec![0.0; n * n],
+                jy: vec![0.0; n],
+            }),
             plan,
         };
         Ok(Adaptive::from_method(method, start, Landing::KeepProposal))
@@ -507,26 +531,33 @@ impl<S: System> ExponentialRk<S> {
         let m = n * (1 + k);
         let t1 = t0 + h;
         let y1 = &work.z_new[..n];
-        let mut f1 = vec![0.0; n];
-        self.system.rhs(t1, y1, &mut f1);
-        let mut jac = vec![0.0; n * n];
-        self.system.jacobian(t1, y1, &mut jac);
+        let mut buffers = self.end_buffers.borrow_mut();
+        let EndBuffers {
+            f1,
+            jac,
+            sparse,
+            d_end,
+            slope,
+            jac_tau,
+            dj,
+            jy,
+        } = &mut *buffers;
+        self.system.rhs(t1, y1, f1);
+        self.system.jacobian(t1, y1, jac);
         for (j, l) in jac.iter_mut().zip(&self.l) {
             *j -= l;
         }
-        let mut sparse = Vec::new();
+        sparse.clear();
         for (idx, v) in jac.iter().enumerate() {
             if *v != 0.0 {
                 sparse.push((idx / n, idx % n, *v));
             }
         }
-        let mut d_end = vec![0.0; m];
-        self.nonlinearity(&work.z_new, &f1, &sparse, &mut d_end);
+        self.nonlinearity(&work.z_new, f1, sparse, d_end);
         for (x, n0) in d_end.iter_mut().zip(&self.n0) {
             *x -= n0;
         }
         // N′ = (J − L) f + ∂_τ f; for a tangent column (D_Y J) f + (J − L) J Y + ∂_τJ Y.
-        let mut slope = vec![0.0; m];
         self.system.time_derivative(t1, y1, &mut slope[..n]);
         let row = |mat: &[f64], i: usize, v: &[f64]| -> f64 {
             mat[i * n..(i + 1) * n]
@@ -536,28 +567,25 @@ impl<S: System> ExponentialRk<S> {
                 .sum()
         };
         for i in 0..n {
-            slope[i] += row(&jac, i, &f1);
+            slope[i] += row(jac, i, f1);
         }
         if k > 0 {
-            let mut jac_tau = vec![0.0; n * n];
-            self.system.jacobian_time_derivative(t1, y1, &mut jac_tau);
-            let mut dj = vec![0.0; n * n];
-            let mut jy = vec![0.0; n];
+            self.system.jacobian_time_derivative(t1, y1, jac_tau);
             for c in 0..k {
                 let col = &work.z_new[(1 + c) * n..(2 + c) * n];
-                self.system.jacobian_directional(t1, y1, col, &mut dj);
+                self.system.jacobian_directional(t1, y1, col, dj);
                 for (i, x) in jy.iter_mut().enumerate() {
-                    *x = row(&jac, i, col) + row(&self.l, i, col);
+                    *x = row(jac, i, col) + row(&self.l, i, col);
                 }
                 for i in 0..n {
                     slope[(1 + c) * n + i] =
-                        row(&dj, i, &f1) + row(&jac, i, &jy) + row(&jac_tau, i, col);
+                        row(dj, i, f1) + row(jac, i, jy) + row(jac_tau, i, col);
                 }
             }
         }
         if let Some(bad) = d_end
             .iter()
-            .zip(&slope)
+            .zip(slope.iter())
             .position(|(d, s)| !(d.is_finite() && s.is_finite()))
         {
             // Name the component that failed: the products below would spread it.
@@ -580,7 +608,7 @@ impl<S: System> ExponentialRk<S> {
                 *e -= h * p;
             }
         }
-        add_product(n, matrix(self.plan.end_value), -h, &d_end, &mut work.err);
+        add_product(n, matrix(self.plan.end_value), -h, d_end, &mut work.err);
         add_product(
             n,
             matrix(self.plan.end_slope),
