@@ -79,6 +79,12 @@ struct Scratch {
     plus: Vec<f64>,
     minus: Vec<f64>,
     jac: Vec<f64>,
+    acceleration: Vec<f64>,
+    sideways: [Vec<f64>; 2],
+    jac_tau: Vec<f64>,
+    dj: Vec<f64>,
+    jy: Vec<f64>,
+    second: Vec<f64>,
 }
 
 /// `W` of every fast mode at one point, with the coordinates `w = ℓᵀ y` there.
@@ -158,6 +164,12 @@ impl FastModes {
                 plus: v(),
                 minus: v(),
                 jac: vec![0.0; n * n],
+                acceleration: v(),
+                sideways: [v(), v()],
+                jac_tau: vec![0.0; n * n],
+                dj: vec![0.0; n * n],
+                jy: v(),
+                second: v(),
             }),
         })
     }
@@ -185,6 +197,9 @@ impl FastModes {
             plus,
             minus,
             jac,
+            acceleration,
+            sideways,
+            ..
         } = &mut *guard;
         system.rhs(tau, y, f);
         crate::linalg::mat_vec(n, &self.l, y, nonlinear);
@@ -193,8 +208,7 @@ impl FastModes {
         }
         self.first_derivative(system, tau, y, f, jac, first);
         // f′ = J f + ∂_τ f, the trajectory's acceleration (`jac` holds J − L).
-        let mut acceleration = vec![0.0; n];
-        system.time_derivative(tau, y, &mut acceleration);
+        system.time_derivative(tau, y, acceleration);
         for (i, a) in acceleration.iter_mut().enumerate() {
             *a += jac[i * n..(i + 1) * n]
                 .iter()
@@ -209,14 +223,13 @@ impl FastModes {
         }
         // The step as represented: τ ± δ rounds for large τ.
         let delta = (tau + DIFFERENCE_STEP) - tau;
-        let mut sideways = [vec![0.0; n], vec![0.0; n]];
         for (sign, out, side) in [(1.0, &mut *plus, 0usize), (-1.0, &mut *minus, 1usize)] {
             for ((s, a), b) in shifted.iter_mut().zip(y).zip(f.iter()) {
                 *s = a + sign * delta * b;
             }
             system.rhs(tau + sign * delta, shifted, f_shifted);
             self.first_derivative(system, tau + sign * delta, shifted, f_shifted, jac, out);
-            for ((s, a), b) in shifted.iter_mut().zip(y).zip(&acceleration) {
+            for ((s, a), b) in shifted.iter_mut().zip(y).zip(acceleration.iter()) {
                 *s = a + sign * delta * b;
             }
             system.rhs(tau, shifted, f_shifted);
@@ -260,20 +273,26 @@ impl FastModes {
     ) {
         let n = self.n;
         let k = cols.len() / n;
-        let mut jac_tau = vec![0.0; n * n];
-        system.jacobian_time_derivative(tau, y, &mut jac_tau);
-        let mut dj = vec![0.0; n * n];
-        let (mut first, mut jy, mut second) = (vec![0.0; n], vec![0.0; n], vec![0.0; n]);
+        let mut guard = self.scratch.borrow_mut();
+        let Scratch {
+            first,
+            jac_tau,
+            dj,
+            jy,
+            second,
+            ..
+        } = &mut *guard;
+        system.jacobian_time_derivative(tau, y, jac_tau);
         out.clear();
         out.resize(self.modes.len() * k, Complex64::new(0.0, 0.0));
         for c in 0..k {
             let col = &cols[c * n..(c + 1) * n];
-            crate::linalg::mat_vec(n, jac_minus_l, col, &mut first);
-            crate::linalg::mat_vec(n, &self.l, col, &mut jy);
-            for (a, b) in jy.iter_mut().zip(&first) {
+            crate::linalg::mat_vec(n, jac_minus_l, col, first);
+            crate::linalg::mat_vec(n, &self.l, col, jy);
+            for (a, b) in jy.iter_mut().zip(first.iter()) {
                 *a += b;
             }
-            system.jacobian_directional(tau, y, col, &mut dj);
+            system.jacobian_directional(tau, y, col, dj);
             for i in 0..n {
                 let row = |m: &[f64], v: &[f64]| -> f64 {
                     m[i * n..(i + 1) * n]
@@ -282,13 +301,13 @@ impl FastModes {
                         .map(|(a, b)| a * b)
                         .sum()
                 };
-                second[i] = row(&dj, f) + row(jac_minus_l, &jy) + row(&jac_tau, col);
+                second[i] = row(dj, f) + row(jac_minus_l, jy) + row(jac_tau, col);
             }
             for (m, mode) in self.modes.iter().enumerate() {
                 let project =
                     |x: &[f64]| -> Complex64 { mode.left.iter().zip(x).map(|(l, v)| l * v).sum() };
                 let inv = 1.0 / mode.lambda;
-                out[m * k + c] = -inv * (project(&first) + inv * project(&second));
+                out[m * k + c] = -inv * (project(first) + inv * project(second));
             }
         }
     }
