@@ -609,13 +609,7 @@ impl<S: System> ExponentialRk<S> {
             }
         }
         add_product(n, matrix(self.plan.end_value), -h, d_end, &mut work.err);
-        add_product(
-            n,
-            matrix(self.plan.end_slope),
-            -h * h,
-            &slope,
-            &mut work.err,
-        );
+        add_product(n, matrix(self.plan.end_slope), -h * h, slope, &mut work.err);
         if let Some(fast) = &self.fast {
             fast.project_out(&mut work.err);
         }
