@@ -35,6 +35,8 @@ pub mod tableau;
 pub(crate) mod test_problems;
 #[cfg(test)]
 mod tests_hybrid;
+#[cfg(test)]
+mod tests_models;
 
 use crate::error::IntegrationError;
 use crate::system::System;

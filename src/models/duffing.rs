@@ -703,36 +703,6 @@ mod tests {
         }
     }
 
-    /// Issue 11: as the pendulum's test of the same name (models::hybrid),
-    /// the reference values from `main` at commit 2ec0066 (PI, and PID with
-    /// full control–structure interaction, whose old form differentiated
-    /// (D1) for xc‴), rigid start (0.3, −0.2), Rodas5P at 1e-13, τ = 2 and 5.
-    #[test]
-    fn general_construction_reproduces_the_hand_eliminated_trajectories() {
-        #[rustfmt::skip]
-        let cases: [(&str, DuffingParameters, [[f64; 5]; 2]); 2] = [
-            ("pi", DuffingParameters::default(), [
-                [0.9980286749826612, 0.5376131412934397, 0.9270012599275146, 0.5022481707741517, -0.2843246174701258],
-                [0.8797157256813117, 0.3010196318898811, 0.8523919164597356, 0.2787800298685925, 0.5988160962981177],
-            ]),
-            ("pid + csi", DuffingParameters { k_d: 0.2, csi: 1.0, ..DuffingParameters::default() }, [
-                [1.0054240098010445, 0.5530610667255729, 0.9192030156978929, 0.5118303994880602, -0.2643493724947303],
-                [0.9248041704182511, 0.29506376839860726, 0.8816353007237024, 0.2776212613273196, 0.5776338372635772],
-            ]),
-        ];
-        for (name, p, expect) in cases {
-            let got = crate::models::hybrid::tests::tight_trajectory(
-                &p.hybrid().unwrap(),
-                &[0.0, 2.0, 5.0],
-            );
-            for (row, want) in got[1..].iter().zip(&expect) {
-                for (i, (a, b)) in row.iter().zip(want).enumerate() {
-                    assert!((a - b).abs() < 1e-10, "{name} component {i}: {a} vs {b}");
-                }
-            }
-        }
-    }
-
     #[test]
     fn registry_names_are_the_contract() {
         let names = DuffingParameters::names();

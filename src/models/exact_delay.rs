@@ -513,9 +513,7 @@ impl ExactDelayModel for crate::models::DuffingParameters {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::integrate::delay::{sample_delayed, DelayedSystem, InitialHistory};
-    use crate::integrate::{make_stepper, sample_at, Solver, StepperOptions, Tolerances};
-    use crate::models::{Parameters, RigidStart};
+    use crate::models::Parameters;
 
     fn split(p: &Parameters, delay: f64) -> DelaySplit {
         DelaySplit {
@@ -539,59 +537,5 @@ mod tests {
         assert!(e < 1e-4, "{e}");
         let v = [0.2, 0.1, -0.3, 0.4, 0.5];
         assert!(crate::system::checks::second_derivative_fd_error(&h, 0.7, &x, &v) < 1e-4);
-    }
-
-    /// As `τd → 0` the exact-delay hybrid tends to the ODE hybrid (paper
-    /// Eqs. 24–25, built independently by elimination): the difference is
-    /// linear in `τd` (halving `τd` halves it).
-    #[test]
-    fn a_vanishing_delay_gives_the_ode_hybrid() {
-        let p = Parameters {
-            mu_bar: 0.7,
-            ..Parameters::default()
-        };
-        let ode = p.hybrid().unwrap();
-        let times: Vec<f64> = (0..=10).map(|k| 0.25 * k as f64).collect();
-        let tolerances = Tolerances {
-            rtol: 1e-10,
-            atol: 1e-10,
-        };
-        let y0 = ode.rigid_start(0.0, 0.0);
-        let options = StepperOptions {
-            tolerances,
-            ..StepperOptions::default()
-        };
-        let mut stepper = make_stepper(Solver::Stiff, &ode, 0.0, &y0, &[], options).unwrap();
-        let reference = sample_at(stepper.as_mut(), &times).unwrap();
-        let difference = |delay: f64| {
-            let h = ExactDelayHybrid::new(
-                PendulumPiece::new(p.l_c, p.gamma, p.forcing()),
-                &split(&p, delay),
-            )
-            .unwrap();
-            let x0 = h.rest_state(0.0, 0.0);
-            let dde = DelayedSystem::new(
-                h.clone(),
-                delay,
-                h.coupling(),
-                0.0,
-                InitialHistory::Constant(x0.clone()),
-            )
-            .unwrap();
-            let tr = sample_delayed(&dde, &x0, &times, Solver::Stiff, tolerances).unwrap();
-            (0..times.len())
-                .map(|i| {
-                    let x = tr.sample(i);
-                    let r = reference.sample(i);
-                    (x[0] - r[0])
-                        .abs()
-                        .max((h.physical_position(x) - r[2]).abs())
-                })
-                .fold(0.0, f64::max)
-        };
-        let (d1, d2) = (difference(2e-4), difference(1e-4));
-        assert!(d1 > 0.0 && d1 < 0.05, "{d1}");
-        let ratio = d1 / d2;
-        assert!((ratio - 2.0).abs() < 0.1, "{d1:e} / {d2:e} = {ratio}");
     }
 }

@@ -691,3 +691,70 @@ fn a_horizon_without_room_for_the_blocks_names_t_end_and_its_least_value() {
     let e = with(1000.0, 1).validate(0.0).unwrap_err().to_string();
     assert_eq!(e, "invalid blocks = 1: expected an integer >= 2");
 }
+
+// The exponential Rosenbrock method's spectra (integrate does not import analysis).
+#[test]
+fn exprb_lorenz_spectrum_matches_the_textbook_values() {
+    let s = LyapunovSettings {
+        solver: Solver::Exprb,
+        transient: 100.0,
+        t_end: 5100.0,
+        tolerances: Tolerances {
+            rtol: 1e-9,
+            atol: 1e-9,
+        },
+        ..LyapunovSettings::default()
+    };
+    let l = lyapunov_spectrum(&Lorenz::default(), 0.0, &[1.0, 1.0, 20.0], &s).unwrap();
+    // Sprott's values (Chaos and Time-Series Analysis, 2003): 0.9056, 0, −14.5723.
+    let want = [0.9056, 0.0, -14.5723];
+    assert!(
+        (l.exponents[0] - want[0]).abs() < 0.01 * want[0],
+        "{:?}",
+        l.exponents
+    );
+    assert!(l.exponents[1].abs() < 0.01, "{:?}", l.exponents);
+    assert!(
+        (l.exponents[2] - want[2]).abs() < 0.01 * want[2].abs(),
+        "{:?}",
+        l.exponents
+    );
+    assert!((l.exponents.iter().sum::<f64>() + 10.0 + 1.0 + 8.0 / 3.0).abs() < 1e-6 * 13.7);
+}
+
+#[test]
+fn exprb_hybrid_spectrum_agrees_with_rodas5p() {
+    let sys = crate::integrate::test_problems::hybrid(1.2);
+    let y0 = sys.initial_state(0.0, 0.0);
+    let base = LyapunovSettings {
+        transient: 200.0,
+        t_end: 1200.0,
+        blocks: 5,
+        ..LyapunovSettings::default()
+    };
+    let rodas = lyapunov_spectrum(&sys, 0.0, &y0, &base).unwrap();
+    let exprb = lyapunov_spectrum(
+        &sys,
+        0.0,
+        &y0,
+        &LyapunovSettings {
+            solver: Solver::Exprb,
+            ..base
+        },
+    )
+    .unwrap();
+    // Same trajectory up to τ ≈ 100 at most (chaos): the exponents agree
+    // within their statistical errors; the sum is tr L exactly (Liouville).
+    for i in 0..5 {
+        let (a, b) = (exprb.exponents[i], rodas.exponents[i]);
+        let sigma = exprb.exponents_stderr[i].hypot(rodas.exponents_stderr[i]);
+        assert!(
+            (a - b).abs() < 4.0 * sigma + 1e-3 * (1.0 + b.abs()),
+            "exponent {i}: exprb {:?} ± {:?} vs Rodas5P {:?} ± {:?}",
+            exprb.exponents,
+            exprb.exponents_stderr,
+            rodas.exponents,
+            rodas.exponents_stderr
+        );
+    }
+}
