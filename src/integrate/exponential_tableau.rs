@@ -37,7 +37,9 @@ pub struct ExponentialTableau {
     pub a: [[Combination; MAX_STAGES]; MAX_STAGES],
     /// Weights `b_i(hL)` of the solution.
     pub b: [Combination; MAX_STAGES],
-    /// Weights `b̂_i(hL)` of the embedded solution.
+    /// Weights `b̂_i(hL)` of the embedded solution (kept as the published
+    /// pair; the engine estimates against an end-point quadrature instead,
+    /// see [`super::exponential`]).
     pub b_hat: [Combination; MAX_STAGES],
     /// Continuous extension: `y(τ0 + θh) = y0 + θh [φ1(θhL) f(y0) + Σ_i b_i(θ) (N_i − N_1)]`
     /// with `b_i(θ) = Σ_{j=1}^{3} dense[i][j−1] θ^{j−1} φ_j(θhL)`.
