@@ -340,7 +340,7 @@ pub fn simulate<M: SplitSystem + Copy>(
 
 /// [`simulate`] with the hybrid's actuator delay exact (`delay_model =
 /// exact`): the hybrid by the method of steps
-/// ([`sample_exact_delay`](sample_exact_delay)),
+/// ([`sample_exact_delay`]),
 /// from rest at `(θ0, θ0′)`, its columns the pieces' positions and velocities
 /// (the first four of the ODE hybrid's); the reference as in [`simulate`].
 ///
