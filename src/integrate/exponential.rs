@@ -60,12 +60,14 @@
 use std::cell::RefCell;
 use std::collections::HashMap;
 
+use num_complex::Complex64;
+
 use super::adaptive::{Adaptive, Landing, Method, Start};
 use super::exponential_tableau::{
     node_phi1, sum, Combination, ExponentialTableau, BASIS, HOCHBRUCK_OSTERMANN_4,
 };
 use super::phi::{phi_functions, PhiSet, PhiWorkspace};
-use super::quasi_static::{FastModes, Slaved};
+use super::quasi_static::{jacobian_of_n_prime, FastModes, Slaved};
 use super::{StepStats, StepperOptions};
 use crate::error::IntegrationError;
 use crate::linalg::mat_vec;
@@ -163,13 +165,17 @@ impl Plan {
 #[derive(Debug, Clone, Default)]
 struct EndBuffers {
     f1: Vec<f64>,
+    /// `J(τ1, y1) − L`.
     jac: Vec<f64>,
     sparse: Vec<(usize, usize, f64)>,
     d_end: Vec<f64>,
+    /// `N(τ1, y1)`.
+    nonlinear_end: Vec<f64>,
+    /// `N′(τ1, y1)` and, per tangent column, `∇N′ Y1`.
     slope: Vec<f64>,
     jac_tau: Vec<f64>,
-    dj: Vec<f64>,
-    jy: Vec<f64>,
+    /// `∇N′(τ1, y1)`, with tangent columns only.
+    grad_n_prime: Vec<f64>,
 }
 
 struct Workspace {
@@ -227,14 +233,20 @@ pub struct ExponentialRk<S: System> {
     /// The fast modes of `L`, whose coordinates are set in closed form
     /// ([`super::quasi_static`]).
     fast: Option<FastModes>,
-    /// Their particular solutions at the step start, at the trial end, and
-    /// at the start of the last accepted step (for dense output).
+    /// Their particular solutions at the step start, at the trial end, at
+    /// the start of the last accepted step (for dense output) and of the one
+    /// before: the points of the osculating polynomial of `ℓᵀN`.
     slaved_start: Slaved,
     slaved_end: Slaved,
     slaved_dense: Slaved,
+    slaved_before: Slaved,
     /// Whether `slaved_start` was carried over from the last step's end.
     slaved_carried: bool,
     end_buffers: RefCell<EndBuffers>,
+    /// `W` at a dense-output time, for [`Method::interpolate`] (`&self`).
+    dense_slaved: RefCell<Slaved>,
+    /// `ℓᵀY0`, `∇W0·Y0`, `∇W1·Y1` of the tangent columns, per step.
+    tangent_fast: [Vec<Complex64>; 3],
 }
 
 /// Exponential Runge–Kutta method of stiff order 4 with an order-3 embedded
@@ -385,17 +397,20 @@ impl<S: System> Adaptive<ExponentialRk<S>> {
             slaved_start: Slaved::default(),
             slaved_end: Slaved::default(),
             slaved_dense: Slaved::default(),
+            slaved_before: Slaved::default(),
             slaved_carried: false,
             end_buffers: RefCell::new(EndBuffers {
                 f1: vec![0.0; n],
                 jac: vec![0.0; n * n],
                 sparse: Vec::with_capacity(n * n),
                 d_end: vec![0.0; m],
+                nonlinear_end: vec![0.0; n],
                 slope: vec![0.0; m],
                 jac_tau: vec![0.0; n * n],
-                dj: vec![0.0; n * n],
-                jy: vec![0.0; n],
+                grad_n_prime: vec![0.0; n * n],
             }),
+            dense_slaved: RefCell::new(Slaved::default()),
+            tangent_fast: Default::default(),
             plan,
         };
         Ok(Adaptive::from_method(method, start, Landing::KeepProposal))
@@ -538,9 +553,9 @@ impl<S: System> ExponentialRk<S> {
             sparse,
             d_end,
             slope,
+            nonlinear_end,
             jac_tau,
-            dj,
-            jy,
+            grad_n_prime,
         } = &mut *buffers;
         self.system.rhs(t1, y1, f1);
         self.system.jacobian(t1, y1, jac);
@@ -554,10 +569,11 @@ impl<S: System> ExponentialRk<S> {
             }
         }
         self.nonlinearity(&work.z_new, f1, sparse, d_end);
+        nonlinear_end.copy_from_slice(&d_end[..n]);
         for (x, n0) in d_end.iter_mut().zip(&self.n0) {
             *x -= n0;
         }
-        // N′ = (J − L) f + ∂_τ f; for a tangent column (D_Y J) f + (J − L) J Y + ∂_τJ Y.
+        // N′ = (J − L) f + ∂_τ f; for a tangent column ∇N′ Y.
         self.system.time_derivative(t1, y1, &mut slope[..n]);
         let row = |mat: &[f64], i: usize, v: &[f64]| -> f64 {
             mat[i * n..(i + 1) * n]
@@ -570,17 +586,19 @@ impl<S: System> ExponentialRk<S> {
             slope[i] += row(jac, i, f1);
         }
         if k > 0 {
-            self.system.jacobian_time_derivative(t1, y1, jac_tau);
+            jacobian_of_n_prime(
+                &self.system,
+                t1,
+                y1,
+                f1,
+                jac,
+                &self.l,
+                jac_tau,
+                grad_n_prime,
+            );
             for c in 0..k {
-                let col = &work.z_new[(1 + c) * n..(2 + c) * n];
-                self.system.jacobian_directional(t1, y1, col, dj);
-                for (i, x) in jy.iter_mut().enumerate() {
-                    *x = row(jac, i, col) + row(&self.l, i, col);
-                }
-                for i in 0..n {
-                    slope[(1 + c) * n + i] =
-                        row(dj, i, f1) + row(jac, i, jy) + row(jac_tau, i, col);
-                }
+                let cols = (1 + c) * n..(2 + c) * n;
+                mat_vec(n, grad_n_prime, &work.z_new[cols.clone()], &mut slope[cols]);
             }
         }
         if let Some(bad) = d_end
@@ -703,7 +721,15 @@ impl<S: System> Method for ExponentialRk<S> {
         }
         if let Some(fast) = &self.fast {
             if !self.slaved_carried {
-                fast.slaved(&self.system, tau, &self.z[..n], &mut self.slaved_start);
+                // No earlier points: the interpolant starts afresh here.
+                self.slaved_dense = Slaved::default();
+                self.slaved_before = Slaved::default();
+                let y0 = &self.z[..n];
+                fast.slaved(&self.system, tau, y0, &mut self.slaved_start);
+                if self.k > 0 {
+                    let (f0, jac0) = (&self.f0[..n], &self.jac0_minus_l);
+                    fast.gradient_at(&self.system, tau, y0, f0, jac0, &mut self.slaved_start);
+                }
             }
             self.slaved_carried = false;
         }
@@ -814,47 +840,27 @@ impl<S: System> Method for ExponentialRk<S> {
         }
         self.end_point_estimate(t0, h, &mut work);
         if let Some(fast) = &self.fast {
-            fast.slaved(&self.system, t0 + h, &work.z_new[..n], &mut self.slaved_end);
-            if k > 0 {
-                // ∇W·Y at both ends, from the start's J0 − L and the end's J1 − L.
-                let (y0, cols0) = self.z.split_at(n);
-                let mut start_coordinate = Vec::new();
-                let mut start_particular = Vec::new();
-                fast.tangent_coordinates(cols0, &mut start_coordinate);
-                fast.tangent_particular(
-                    &self.system,
-                    t0,
-                    y0,
-                    &self.f0[..n],
-                    &self.jac0_minus_l,
-                    cols0,
-                    &mut start_particular,
-                );
-                let t1 = t0 + h;
-                let (y1, cols1) = work.z_new.split_at_mut(n);
-                self.system.rhs(t1, y1, &mut work.f_stage);
-                self.system.jacobian(t1, y1, &mut work.jac);
-                for (j, l) in work.jac.iter_mut().zip(&self.l) {
-                    *j -= l;
-                }
-                let mut particular = Vec::new();
-                fast.tangent_particular(
-                    &self.system,
-                    t1,
-                    y1,
-                    &work.f_stage,
-                    &work.jac,
-                    cols1,
-                    &mut particular,
-                );
-                fast.impose_tangent(&start_coordinate, &start_particular, h, &particular, cols1);
-            }
-            fast.impose(
-                &self.slaved_start,
-                h,
+            let end = self.end_buffers.borrow();
+            let (y1, cols1) = work.z_new.split_at_mut(n);
+            fast.at_step_end(
+                &self.system,
+                &[&self.slaved_dense, &self.slaved_start],
+                t0 + h,
+                y1,
+                &end.nonlinear_end,
+                &end.slope[..n],
                 &mut self.slaved_end,
-                &mut work.z_new[..n],
             );
+            if k > 0 {
+                fast.set_gradient(&end.jac, &end.grad_n_prime, &mut self.slaved_end);
+                let [coordinate0, particular0, particular1] = &mut self.tangent_fast;
+                let cols0 = &self.z[n..];
+                fast.tangent_coordinates(cols0, coordinate0);
+                fast.tangent_particular(&self.slaved_start, cols0, particular0);
+                fast.tangent_particular(&self.slaved_end, cols1, particular1);
+                fast.impose_tangent(coordinate0, particular0, h, particular1, cols1);
+            }
+            fast.impose(&self.slaved_start, h, &mut self.slaved_end, y1);
         }
         self.work = work;
         Ok(true)
@@ -878,7 +884,9 @@ impl<S: System> Method for ExponentialRk<S> {
         }
         self.z.copy_from_slice(&self.work.z_new);
         if self.fast.is_some() {
-            // The last step's start serves its dense output; its end is the next start.
+            // Shift the points: the last step's start serves its dense
+            // output, its end is the next start.
+            std::mem::swap(&mut self.slaved_before, &mut self.slaved_dense);
             std::mem::swap(&mut self.slaved_dense, &mut self.slaved_start);
             std::mem::swap(&mut self.slaved_start, &mut self.slaved_end);
             self.slaved_carried = true;
@@ -960,8 +968,10 @@ impl<S: System> Method for ExponentialRk<S> {
             }
         }
         if let Some(fast) = &self.fast {
-            let mut at = Slaved::default();
-            fast.slaved(&self.system, t, &out[..n], &mut at);
+            // The last step ran from `slaved_dense` to `slaved_start` (its end).
+            let mut at = self.dense_slaved.borrow_mut();
+            let points = [&self.slaved_before, &self.slaved_dense, &self.slaved_start];
+            fast.inside_step(&self.system, &points, t, &out[..n], &mut at);
             fast.impose(&self.slaved_dense, t - t_prev, &mut at, &mut out[..n]);
         }
     }

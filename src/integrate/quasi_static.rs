@@ -12,23 +12,28 @@
 //! ```
 //!
 //! (Hairer & Wanner, *Solving ODEs II*, §VI.2: the outer expansion of a
-//! singularly perturbed problem). The series is truncated after `n″`: its
-//! next term is `n‴/λ⁴`, for the paper's interface (`λ ≈ −2365`, `ℓᵀN ≈
-//! 6944 q`) about `2·10⁻¹⁰ q‴`.
+//! singularly perturbed problem). The series is truncated after `n‴/λ⁴`
+//! (for the paper's interface, `λ ≈ −2365`, `ℓᵀN ≈ 6944 q`, that term is
+//! about `2·10⁻¹⁰ q‴`).
 //!
 //! An exponential Runge–Kutta method integrates `n` by a quadratic through
 //! its stages: its `n′(τ1)` is the slope of that quadratic at the step end,
 //! wrong by `O(h² n‴)`, so its fast coordinate carries `O(h² n‴/λ²)`, a
 //! local error the embedded estimate does not see (measured on the hybrid
-//! pendulum: `4.5·10⁻⁴ h²` in θp″). The derivatives here come from the
-//! system along the flow instead, at the step end:
+//! pendulum: `4.5·10⁻⁴ h²` in θp″). Here `n` and `n′` come from the system
+//! at the step end, `N′ = (J − L) f + ∂_τ f`, and `n″`, `n‴` from the
+//! osculating polynomial through `(n, n′)` at the last three step ends
+//! (quintic, `n″` wrong by `O(h⁴ n⁽⁶⁾)`, divided by `λ³` in `W`). At the
+//! first step, without earlier points, `n″` and `n‴` are central differences
+//! of `N′` along the flow `(1, f)`:
 //!
 //! ```text
-//! N′ = (J − L) f + ∂_τ f,        N″ = d/dε N′(τ + ε, y + ε f) at ε = 0
+//! N″ = d/dε N′(τ + ε, y + ε f) at ε = 0.
 //! ```
 //!
-//! (the second by a central difference of `N′` along `(1, f)`; `N″` enters
-//! divided by `λ³`, so its difference error does not show).
+//! The cubic through one step's ends would be simpler, but its `h² n⁽⁴⁾/12`
+//! in `n″` is `10⁻¹⁰` in `W` at `h = 0.017` on the hybrid pendulum (whose
+//! `n⁽⁴⁾ ≈ 2·10⁵`), and showed as `err/tol ≈ 13` at tol `10⁻¹¹`.
 
 use std::cell::RefCell;
 
@@ -50,6 +55,11 @@ const FAST_MODULUS: f64 = 100.0;
 /// truncation error, `δ² N⁽⁴⁾`, and rounding, `ε N′/δ²`, both reach `W`
 /// divided by `λ³` or `λ⁴`.
 const DIFFERENCE_STEP: f64 = 1e-3;
+
+/// Shortest spacing of interpolation points, in units of `1/|λ|`, whose
+/// divided differences give `n″`, `n‴`: at `|Δτ λ| = 0.1` their rounding is
+/// `10⁻¹²` of `W` (a shorter step, rare, takes the central differences).
+const HERMITE_MIN_STEPS: f64 = 0.1;
 
 /// One fast mode: `λ`, `v`, `ℓ` with `ℓᵀ v = 1`.
 #[derive(Debug, Clone)]
@@ -82,18 +92,124 @@ struct Scratch {
     acceleration: Vec<f64>,
     sideways: [Vec<f64>; 2],
     jac_tau: Vec<f64>,
-    dj: Vec<f64>,
-    jy: Vec<f64>,
-    second: Vec<f64>,
+    grad_n_prime: Vec<f64>,
+}
+
+impl Mode {
+    /// `ℓᵀ x`.
+    fn project(&self, x: &[f64]) -> Complex64 {
+        self.left.iter().zip(x).map(|(l, v)| l * v).sum()
+    }
+}
+
+impl Slaved {
+    fn clear(&mut self) {
+        self.particular.clear();
+        self.coordinate.clear();
+        self.value.clear();
+        self.slope.clear();
+        self.gradient.clear();
+    }
+
+    /// Append a mode with coordinate `w` and `n, n′, n″, n‴`:
+    /// `W = −n/λ − n′/λ² − n″/λ³ − n‴/λ⁴`.
+    fn push(&mut self, mode: &Mode, w: Complex64, [n0, n1, n2, n3]: [Complex64; 4]) {
+        let inv = 1.0 / mode.lambda;
+        self.particular
+            .push(-inv * (n0 + inv * (n1 + inv * (n2 + inv * n3))));
+        self.coordinate.push(w);
+        self.value.push(n0);
+        self.slope.push(n1);
+    }
+}
+
+/// `p′, p″, p‴` at `x` of the osculating polynomial `p` with `p(τ_i) = n_i`,
+/// `p′(τ_i) = n′_i` at the given points (`(τ_i, n_i, n′_i)`, distinct `τ_i`):
+/// the Hermite interpolant of degree `2m − 1` in Newton form on the doubled
+/// nodes `τ_0, τ_0, τ_1, τ_1, …`, whose divided differences
+/// `n[τ_i, τ_i] = n′_i` (Burden & Faires, *Numerical Analysis*, §3.4), with
+/// its derivatives by Horner's scheme.
+///
+/// At a node `τ_m` of `m` points spaced `h`, `p″` is wrong by
+/// `O(h^{2m−2} n^{(2m)})`: `h² n⁽⁴⁾/12` for the cubic of one step, `O(h⁴ n⁽⁶⁾)`
+/// for the quintic of two.
+fn osculating_derivatives(points: &[(f64, Complex64, Complex64)], x: f64) -> [Complex64; 3] {
+    let zero = Complex64::new(0.0, 0.0);
+    let m = 2 * points.len();
+    let node = |i: usize| points[i / 2].0;
+    // Column j of the divided-difference table, overwritten in place from the bottom.
+    let mut table: Vec<Complex64> = (0..m).map(|i| points[i / 2].1).collect();
+    let mut coefficients = Vec::with_capacity(m);
+    coefficients.push(table[0]);
+    for j in 1..m {
+        for i in (j..m).rev() {
+            table[i] = if j == 1 && i % 2 == 1 {
+                points[i / 2].2
+            } else {
+                (table[i] - table[i - 1]) / (node(i) - node(i - j))
+            };
+        }
+        coefficients.push(table[j]);
+    }
+    let (mut p, mut d1, mut d2, mut d3) = (coefficients[m - 1], zero, zero, zero);
+    for j in (0..m - 1).rev() {
+        let t = x - node(j);
+        d3 = d3 * t + d2 * 3.0;
+        d2 = d2 * t + d1 * 2.0;
+        d1 = d1 * t + p;
+        p = p * t + coefficients[j];
+    }
+    [d1, d2, d3]
+}
+
+/// The Jacobian of `N′ = (J − L) f + ∂_τ f` at `(τ, y)`, with `f` and `J − L`
+/// there, into `out` (`n × n`, row-major; `jac_tau` is scratch):
+///
+/// `∇N′ = D_f J + (J − L) J + ∂_τ J`,
+///
+/// where `(D_Y J) f = (D_f J) Y` (second derivatives commute) turns the
+/// per-column `(D_Y J) f` into one directional derivative along `f`.
+#[allow(clippy::too_many_arguments)]
+pub(crate) fn jacobian_of_n_prime<S: System + ?Sized>(
+    system: &S,
+    tau: f64,
+    y: &[f64],
+    f: &[f64],
+    jac_minus_l: &[f64],
+    l: &[f64],
+    jac_tau: &mut [f64],
+    out: &mut [f64],
+) {
+    let n = y.len();
+    system.jacobian_directional(tau, y, f, out);
+    system.jacobian_time_derivative(tau, y, jac_tau);
+    for i in 0..n {
+        for j in 0..n {
+            let product: f64 = (0..n)
+                .map(|k| jac_minus_l[i * n + k] * (jac_minus_l[k * n + j] + l[k * n + j]))
+                .sum();
+            out[i * n + j] += product + jac_tau[i * n + j];
+        }
+    }
 }
 
 /// `W` of every fast mode at one point, with the coordinates `w = ℓᵀ y` there.
 #[derive(Debug, Clone, Default, PartialEq)]
 pub struct Slaved {
+    /// The time `τ` of the point.
+    pub tau: f64,
     /// `W(τ)` per mode.
     pub particular: Vec<Complex64>,
     /// `ℓᵀ y` per mode.
     pub coordinate: Vec<Complex64>,
+    /// `n = ℓᵀ N` and `n′ = ℓᵀ N′` per mode: one end of the Hermite cubic
+    /// from which the next step takes `n″`, `n‴`.
+    pub value: Vec<Complex64>,
+    /// See `value`.
+    pub slope: Vec<Complex64>,
+    /// `∇W` of every mode (`n` entries each, mode-major), empty unless
+    /// tangent columns are carried.
+    pub gradient: Vec<Complex64>,
 }
 
 impl FastModes {
@@ -167,9 +283,7 @@ impl FastModes {
                 acceleration: v(),
                 sideways: [v(), v()],
                 jac_tau: vec![0.0; n * n],
-                dj: vec![0.0; n * n],
-                jy: v(),
-                second: v(),
+                grad_n_prime: vec![0.0; n * n],
             }),
         })
     }
@@ -206,6 +320,7 @@ impl FastModes {
         for (x, fi) in nonlinear.iter_mut().zip(f.iter()) {
             *x = fi - *x;
         }
+        out.tau = tau;
         self.first_derivative(system, tau, y, f, jac, first);
         // f′ = J f + ∂_τ f, the trajectory's acceleration (`jac` holds J − L).
         system.time_derivative(tau, y, acceleration);
@@ -235,79 +350,185 @@ impl FastModes {
             system.rhs(tau, shifted, f_shifted);
             self.first_derivative(system, tau, shifted, f_shifted, jac, &mut sideways[side]);
         }
-        out.particular.clear();
-        out.coordinate.clear();
+        out.clear();
         for mode in &self.modes {
-            let project =
-                |x: &[f64]| -> Complex64 { mode.left.iter().zip(x).map(|(l, v)| l * v).sum() };
-            let inv = 1.0 / mode.lambda;
+            let project = |x: &[f64]| mode.project(x);
             let (n0, n1) = (project(nonlinear), project(first));
             let (np, nm) = (project(plus), project(minus));
             let n2 = (np - nm) / (2.0 * delta);
             let n3 = (np - 2.0 * n1 + nm) / (delta * delta)
                 + (project(&sideways[0]) - project(&sideways[1])) / (2.0 * delta);
-            out.particular
-                .push(-inv * (n0 + inv * (n1 + inv * (n2 + inv * n3))));
-            out.coordinate.push(project(y));
+            out.push(mode, project(y), [n0, n1, n2, n3]);
         }
     }
 
-    /// `∇W · Y` of every fast mode for the `k` columns `cols` (`n × k`,
-    /// column-major) at `(τ, y)`, with `f = f(τ, y)` and `J − L` there
-    /// (row-major), mode-major into `out` (`out[mode · k + column]`):
-    ///
-    /// `∇W·Y = −(ℓᵀ(J − L)Y + ℓᵀ[(D_Y J) f + (J − L) J Y + ∂_τJ Y]/λ)/λ`,
-    ///
-    /// the derivative of the first two terms of `W` (that of `N″/λ³`, of
-    /// relative size `ℓᵀ∇N″/λ³`, is left out: `5·10⁻⁷` for the paper's interface).
+    /// Whether points `Δτ` apart are far enough for the divided differences
+    /// of [`osculating_derivatives`]: their rounding, `~12 ε |n| / |Δτ|³` in
+    /// `n‴`, reaches `W` as `12 ε |W| / |Δτ λ|³`.
+    fn resolves(&self, delta_tau: f64) -> bool {
+        self.modes
+            .iter()
+            .all(|m| (m.lambda * delta_tau).norm() >= HERMITE_MIN_STEPS)
+    }
+
+    /// The points of `history` (chronological, each at its own `tau`) that
+    /// can join an interpolant ending at `tau`: the newest back to the first
+    /// spaced too closely or of another mode count.
+    fn usable<'a>(&self, history: &[&'a Slaved], tau: f64) -> Vec<&'a Slaved> {
+        let mut points = Vec::with_capacity(history.len());
+        let mut later = tau;
+        for &point in history.iter().rev() {
+            if point.value.len() != self.modes.len() || !self.resolves(later - point.tau) {
+                break;
+            }
+            later = point.tau;
+            points.push(point);
+        }
+        points.reverse();
+        points
+    }
+
+    /// `W` at a step end `τ` with `y`, `N(τ, y)` and `N′(τ, y)` given:
+    /// `n″(τ)`, `n‴(τ)` from the osculating polynomial of `n` through
+    /// `(n, n′)` at `τ` and at the earlier points `history` (chronological;
+    /// one point makes a cubic, two a quintic, see [`osculating_derivatives`]).
+    /// Its error reaches `W` divided by `λ³` and `λ⁴`. Without a usable
+    /// earlier point this takes [`FastModes::slaved`].
     #[allow(clippy::too_many_arguments)]
-    pub fn tangent_particular<S: System + ?Sized>(
+    pub fn at_step_end<S: System + ?Sized>(
+        &self,
+        system: &S,
+        history: &[&Slaved],
+        tau: f64,
+        y: &[f64],
+        nonlinear: &[f64],
+        slope: &[f64],
+        out: &mut Slaved,
+    ) {
+        let points = self.usable(history, tau);
+        if points.is_empty() {
+            self.slaved(system, tau, y, out);
+            return;
+        }
+        out.clear();
+        out.tau = tau;
+        let mut data = Vec::with_capacity(points.len() + 1);
+        for (k, mode) in self.modes.iter().enumerate() {
+            let (n1, d1) = (mode.project(nonlinear), mode.project(slope));
+            data.clear();
+            data.extend(points.iter().map(|p| (p.tau, p.value[k], p.slope[k])));
+            data.push((tau, n1, d1));
+            let [_, n2, n3] = osculating_derivatives(&data, tau);
+            out.push(mode, mode.project(y), [n1, d1, n2, n3]);
+        }
+    }
+
+    /// `W` at `τ` between the points `history` (chronological, the last two
+    /// bracketing `τ`), with `y` there: `n` from `N(τ, y)` itself, `n′`, `n″`,
+    /// `n‴` from the osculating polynomial through the points. Without two
+    /// usable points this takes [`FastModes::slaved`].
+    pub fn inside_step<S: System + ?Sized>(
+        &self,
+        system: &S,
+        history: &[&Slaved],
+        tau: f64,
+        y: &[f64],
+        out: &mut Slaved,
+    ) {
+        let Some((&last, earlier)) = history.split_last() else {
+            self.slaved(system, tau, y, out);
+            return;
+        };
+        let mut points = self.usable(earlier, last.tau);
+        if points.is_empty() || last.value.len() != self.modes.len() {
+            self.slaved(system, tau, y, out);
+            return;
+        }
+        points.push(last);
+        let n = self.n;
+        let mut guard = self.scratch.borrow_mut();
+        let Scratch { f, nonlinear, .. } = &mut *guard;
+        system.rhs(tau, y, f);
+        crate::linalg::mat_vec(n, &self.l, y, nonlinear);
+        for (x, fi) in nonlinear.iter_mut().zip(f.iter()) {
+            *x = fi - *x;
+        }
+        out.clear();
+        out.tau = tau;
+        let mut data = Vec::with_capacity(points.len());
+        for (k, mode) in self.modes.iter().enumerate() {
+            data.clear();
+            data.extend(points.iter().map(|p| (p.tau, p.value[k], p.slope[k])));
+            let [d, n2, n3] = osculating_derivatives(&data, tau);
+            out.push(mode, mode.project(y), [mode.project(nonlinear), d, n2, n3]);
+        }
+    }
+
+    /// `∇W` of every mode into `out.gradient`, from `J − L` and `∇N′`
+    /// ([`jacobian_of_n_prime`]) at the point: the derivative of the first two
+    /// terms of `W`,
+    ///
+    /// `∇W = −(ℓᵀ(J − L) + ℓᵀ∇N′/λ)/λ`
+    ///
+    /// (that of `N″/λ³`, of relative size `ℓᵀ∇N″/λ³`, is left out: `5·10⁻⁷`
+    /// for the paper's interface).
+    pub fn set_gradient(&self, jac_minus_l: &[f64], grad_n_prime: &[f64], out: &mut Slaved) {
+        let n = self.n;
+        out.gradient.clear();
+        for mode in &self.modes {
+            let inv = 1.0 / mode.lambda;
+            for j in 0..n {
+                let column = |m: &[f64]| -> Complex64 {
+                    mode.left
+                        .iter()
+                        .enumerate()
+                        .map(|(i, l)| l * m[i * n + j])
+                        .sum()
+                };
+                out.gradient
+                    .push(-inv * (column(jac_minus_l) + inv * column(grad_n_prime)));
+            }
+        }
+    }
+
+    /// [`FastModes::set_gradient`] at `(τ, y)` with `f` and `J − L` there.
+    pub fn gradient_at<S: System + ?Sized>(
         &self,
         system: &S,
         tau: f64,
         y: &[f64],
         f: &[f64],
         jac_minus_l: &[f64],
-        cols: &[f64],
-        out: &mut Vec<Complex64>,
+        out: &mut Slaved,
     ) {
-        let n = self.n;
-        let k = cols.len() / n;
         let mut guard = self.scratch.borrow_mut();
         let Scratch {
-            first,
             jac_tau,
-            dj,
-            jy,
-            second,
+            grad_n_prime,
             ..
         } = &mut *guard;
-        system.jacobian_time_derivative(tau, y, jac_tau);
+        jacobian_of_n_prime(
+            system,
+            tau,
+            y,
+            f,
+            jac_minus_l,
+            &self.l,
+            jac_tau,
+            grad_n_prime,
+        );
+        self.set_gradient(jac_minus_l, grad_n_prime, out);
+    }
+
+    /// `∇W · Y` of every fast mode for the columns `cols` (`n × k`,
+    /// column-major), mode-major into `out` (`out[mode · k + column]`), with
+    /// `∇W` from [`FastModes::set_gradient`].
+    pub fn tangent_particular(&self, at: &Slaved, cols: &[f64], out: &mut Vec<Complex64>) {
+        let n = self.n;
         out.clear();
-        out.resize(self.modes.len() * k, Complex64::new(0.0, 0.0));
-        for c in 0..k {
-            let col = &cols[c * n..(c + 1) * n];
-            crate::linalg::mat_vec(n, jac_minus_l, col, first);
-            crate::linalg::mat_vec(n, &self.l, col, jy);
-            for (a, b) in jy.iter_mut().zip(first.iter()) {
-                *a += b;
-            }
-            system.jacobian_directional(tau, y, col, dj);
-            for i in 0..n {
-                let row = |m: &[f64], v: &[f64]| -> f64 {
-                    m[i * n..(i + 1) * n]
-                        .iter()
-                        .zip(v)
-                        .map(|(a, b)| a * b)
-                        .sum()
-                };
-                second[i] = row(dj, f) + row(jac_minus_l, jy) + row(jac_tau, col);
-            }
-            for (m, mode) in self.modes.iter().enumerate() {
-                let project =
-                    |x: &[f64]| -> Complex64 { mode.left.iter().zip(x).map(|(l, v)| l * v).sum() };
-                let inv = 1.0 / mode.lambda;
-                out[m * k + c] = -inv * (project(first) + inv * project(second));
+        for g in at.gradient.chunks_exact(n) {
+            for col in cols.chunks_exact(n) {
+                out.push(g.iter().zip(col).map(|(a, b)| a * b).sum());
             }
         }
     }
@@ -441,6 +662,62 @@ mod tests {
     use crate::integrate::test_problems::{hybrid, options};
     use crate::integrate::{make_stepper, sample_at, Solver};
     use crate::models::Polynomial;
+
+    #[test]
+    fn osculating_polynomials_reproduce_their_degree_and_converge_at_their_order() {
+        let c = |x: f64| Complex64::new(x, 0.0);
+        // p(τ) = Σ a_j τ^j of degree 2m − 1 is its own interpolant on m points.
+        let a = [0.3, -1.1, 0.7, 2.0, -0.4, 0.25];
+        let eval = |tau: f64, degree: usize| -> [f64; 4] {
+            let mut out = [0.0; 4];
+            for (j, aj) in a.iter().enumerate().take(degree + 1) {
+                let mut factor = 1.0;
+                for (d, o) in out.iter_mut().enumerate() {
+                    if j >= d {
+                        *o += aj * factor * tau.powi((j - d) as i32);
+                        factor *= (j - d) as f64;
+                    }
+                }
+            }
+            out
+        };
+        for (nodes, x) in [(&[0.2, 0.9][..], 0.9), (&[-0.5, 0.1, 0.35][..], 0.2)] {
+            let degree = 2 * nodes.len() - 1;
+            let points: Vec<_> = nodes
+                .iter()
+                .map(|&t| (t, c(eval(t, degree)[0]), c(eval(t, degree)[1])))
+                .collect();
+            let got = osculating_derivatives(&points, x);
+            for d in 0..3 {
+                let want = eval(x, degree)[d + 1];
+                assert!(
+                    (got[d].re - want).abs() < 1e-11,
+                    "degree {degree}, d{}",
+                    d + 1
+                );
+            }
+        }
+        // sin: p″ at the end node wrong by O(h²) (cubic) and O(h⁴) (quintic).
+        let second_error = |m: usize, h: f64| -> f64 {
+            let end = 1.0;
+            let points: Vec<_> = (0..m)
+                .map(|i| {
+                    let t = end - h * (m - 1 - i) as f64;
+                    (t, c(t.sin()), c(t.cos()))
+                })
+                .collect();
+            (osculating_derivatives(&points, end)[1].re + end.sin()).abs()
+        };
+        for (m, order) in [(2, 2.0), (3, 4.0)] {
+            let ratio = second_error(m, 0.1) / second_error(m, 0.05);
+            let observed = ratio.log2();
+            assert!((observed - order).abs() < 0.3, "m = {m}: order {observed}");
+        }
+        // The cubic's p″ error at the node: h² f⁽⁴⁾/12 to leading order.
+        let h = 0.01;
+        let predicted = h * h * 1f64.sin() / 12.0;
+        assert!((second_error(2, h) / predicted - 1.0).abs() < 0.05);
+    }
 
     #[test]
     fn the_paper_hybrid_has_one_fast_mode_at_the_loop_root() {
