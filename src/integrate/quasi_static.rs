@@ -61,6 +61,10 @@ const DIFFERENCE_STEP: f64 = 1e-3;
 /// `10⁻¹²` of `W` (a shorter step, rare, takes the central differences).
 const HERMITE_MIN_STEPS: f64 = 0.1;
 
+/// Most points of an osculating polynomial (a quintic): more would reach
+/// back further than the `O(h⁴)` of three needs.
+const MAX_POINTS: usize = 3;
+
 /// One fast mode: `λ`, `v`, `ℓ` with `ℓᵀ v = 1`.
 #[derive(Debug, Clone)]
 struct Mode {
@@ -136,11 +140,15 @@ impl Slaved {
 fn osculating_derivatives(points: &[(f64, Complex64, Complex64)], x: f64) -> [Complex64; 3] {
     let zero = Complex64::new(0.0, 0.0);
     let m = 2 * points.len();
+    assert!(m <= 2 * MAX_POINTS, "at most {MAX_POINTS} points");
     let node = |i: usize| points[i / 2].0;
     // Column j of the divided-difference table, overwritten in place from the bottom.
-    let mut table: Vec<Complex64> = (0..m).map(|i| points[i / 2].1).collect();
-    let mut coefficients = Vec::with_capacity(m);
-    coefficients.push(table[0]);
+    let mut table = [zero; 2 * MAX_POINTS];
+    for (i, t) in table.iter_mut().enumerate().take(m) {
+        *t = points[i / 2].1;
+    }
+    let mut coefficients = [zero; 2 * MAX_POINTS];
+    coefficients[0] = table[0];
     for j in 1..m {
         for i in (j..m).rev() {
             table[i] = if j == 1 && i % 2 == 1 {
@@ -149,7 +157,7 @@ fn osculating_derivatives(points: &[(f64, Complex64, Complex64)], x: f64) -> [Co
                 (table[i] - table[i - 1]) / (node(i) - node(i - j))
             };
         }
-        coefficients.push(table[j]);
+        coefficients[j] = table[j];
     }
     let (mut p, mut d1, mut d2, mut d3) = (coefficients[m - 1], zero, zero, zero);
     for j in (0..m - 1).rev() {
@@ -374,18 +382,17 @@ impl FastModes {
     /// The points of `history` (chronological, each at its own `tau`) that
     /// can join an interpolant ending at `tau`: the newest back to the first
     /// spaced too closely or of another mode count.
-    fn usable<'a>(&self, history: &[&'a Slaved], tau: f64) -> Vec<&'a Slaved> {
-        let mut points = Vec::with_capacity(history.len());
+    fn usable<'a>(&self, history: &'a [&'a Slaved], tau: f64) -> &'a [&'a Slaved] {
+        let mut first = history.len();
         let mut later = tau;
         for &point in history.iter().rev() {
             if point.value.len() != self.modes.len() || !self.resolves(later - point.tau) {
                 break;
             }
             later = point.tau;
-            points.push(point);
+            first -= 1;
         }
-        points.reverse();
-        points
+        &history[first..]
     }
 
     /// `W` at a step end `τ` with `y`, `N(τ, y)` and `N′(τ, y)` given:
@@ -412,13 +419,15 @@ impl FastModes {
         }
         out.clear();
         out.tau = tau;
-        let mut data = Vec::with_capacity(points.len() + 1);
         for (k, mode) in self.modes.iter().enumerate() {
             let (n1, d1) = (mode.project(nonlinear), mode.project(slope));
-            data.clear();
-            data.extend(points.iter().map(|p| (p.tau, p.value[k], p.slope[k])));
-            data.push((tau, n1, d1));
-            let [_, n2, n3] = osculating_derivatives(&data, tau);
+            let mut data = [(tau, n1, d1); MAX_POINTS];
+            let count = points.len().min(MAX_POINTS - 1);
+            for (d, p) in data.iter_mut().zip(&points[points.len() - count..]) {
+                *d = (p.tau, p.value[k], p.slope[k]);
+            }
+            data[count] = (tau, n1, d1);
+            let [_, n2, n3] = osculating_derivatives(&data[..=count], tau);
             out.push(mode, mode.project(y), [n1, d1, n2, n3]);
         }
     }
@@ -439,12 +448,13 @@ impl FastModes {
             self.slaved(system, tau, y, out);
             return;
         };
-        let mut points = self.usable(earlier, last.tau);
+        let points = self.usable(earlier, last.tau);
         if points.is_empty() || last.value.len() != self.modes.len() {
             self.slaved(system, tau, y, out);
             return;
         }
-        points.push(last);
+        let count = points.len().min(MAX_POINTS - 1);
+        let points = &points[points.len() - count..];
         let n = self.n;
         let mut guard = self.scratch.borrow_mut();
         let Scratch { f, nonlinear, .. } = &mut *guard;
@@ -455,11 +465,12 @@ impl FastModes {
         }
         out.clear();
         out.tau = tau;
-        let mut data = Vec::with_capacity(points.len());
         for (k, mode) in self.modes.iter().enumerate() {
-            data.clear();
-            data.extend(points.iter().map(|p| (p.tau, p.value[k], p.slope[k])));
-            let [d, n2, n3] = osculating_derivatives(&data, tau);
+            let mut data = [(last.tau, last.value[k], last.slope[k]); MAX_POINTS];
+            for (d, p) in data.iter_mut().zip(points) {
+                *d = (p.tau, p.value[k], p.slope[k]);
+            }
+            let [d, n2, n3] = osculating_derivatives(&data[..=count], tau);
             out.push(mode, mode.project(y), [mode.project(nonlinear), d, n2, n3]);
         }
     }
