@@ -731,6 +731,56 @@ mod tests {
     }
 
     #[test]
+    fn step_end_particular_solution_from_three_points_matches_the_flow_derivatives() {
+        // Step ends h apart up to τ = 20.08 on the hybrid's attractor (Rodas5P
+        // at 1e-13): W at the last from the osculating quintic (two earlier
+        // points) and cubic (one), against W from the flow's own derivatives
+        // (`slaved`, central differences: itself good to ~10⁻¹¹ here).
+        let sys = hybrid(1.2);
+        let modes = FastModes::new(5, &sys.linear_part().unwrap()).unwrap();
+        let end = 20.08;
+        let errors = |h: f64| -> (f64, f64) {
+            let times = [0.0, end - 2.0 * h, end - h, end];
+            let y0 = sys.initial_state(0.3, 0.0);
+            let opts = options(1e-13);
+            let mut st = make_stepper(Solver::Stiff, &sys, 0.0, &y0, &[], opts).unwrap();
+            let run = sample_at(st.as_mut(), &times).unwrap();
+            let at = |k: usize| {
+                let mut p = Slaved::default();
+                modes.slaved(&sys, times[k], run.sample(k), &mut p);
+                p
+            };
+            let (p0, p1, exact) = (at(1), at(2), at(3));
+            let y = run.sample(3);
+            let (mut f, mut nonlinear, mut slope) = (vec![0.0; 5], vec![0.0; 5], vec![0.0; 5]);
+            sys.rhs(end, y, &mut f);
+            crate::linalg::mat_vec(5, &modes.l, y, &mut nonlinear);
+            for (x, fi) in nonlinear.iter_mut().zip(&f) {
+                *x = fi - *x;
+            }
+            let mut jac = vec![0.0; 25];
+            modes.first_derivative(&sys, end, y, &f, &mut jac, &mut slope);
+            let error = |history: &[&Slaved]| {
+                let mut out = Slaved::default();
+                modes.at_step_end(&sys, history, end, y, &nonlinear, &slope, &mut out);
+                (out.particular[0] - exact.particular[0]).norm()
+            };
+            (error(&[&p0, &p1]), error(&[&p1]))
+        };
+        let (quintic_coarse, cubic_coarse) = errors(0.04);
+        let (quintic_fine, cubic_fine) = errors(0.02);
+        // The cubic's n″ is off by h² n⁽⁴⁾/12 (n⁽⁴⁾ ~ 10⁵ here: ~10⁻⁹ in W
+        // after λ³ at h = 0.04; measured order 2.5 from h = 0.04 to 0.02), the
+        // quintic's by O(h⁴ n⁽⁶⁾), here below the reference's own error.
+        let cubic_order = (cubic_coarse / cubic_fine).log2();
+        assert!(cubic_order > 1.5, "cubic order {cubic_order}");
+        assert!(cubic_coarse > 10.0 * quintic_coarse);
+        for q in [quintic_coarse, quintic_fine] {
+            assert!(q < 1e-10, "quintic {q:e}");
+        }
+    }
+
+    #[test]
     fn the_paper_hybrid_has_one_fast_mode_at_the_loop_root() {
         // L is the hybrid without gravity: det(sI − L) = s ((A s + γ) Dp + B s Dc),
         // from Eq. 24 with θp = (Dc/Dp) θc.
