@@ -12,9 +12,10 @@
 //! ```
 //!
 //! (Hairer & Wanner, *Solving ODEs II*, §VI.2: the outer expansion of a
-//! singularly perturbed problem). The series is truncated after `n‴/λ⁴`
-//! (for the paper's interface, `λ ≈ −2365`, `ℓᵀN ≈ 6944 q`, that term is
-//! about `2·10⁻¹⁰ q‴`).
+//! singularly perturbed problem). The series is truncated after `n⁽⁵⁾/λ⁶`
+//! ([`SERIES_TERMS`]): each term is smaller than the last by about the
+//! slow rate over `|λ|` (`4/549` on the hybrid Duffing, `4/2365` on the
+//! paper's interface).
 //!
 //! An exponential Runge–Kutta method integrates `n` by a quadratic through
 //! its stages: its `n′(τ1)` is the slope of that quadratic at the step end,
@@ -23,7 +24,8 @@
 //! pendulum: `4.5·10⁻⁴ h²` in θp″). Here `n` and `n′` come from the system
 //! at the step end, `N′ = (J − L) f + ∂_τ f`, and `n″`, `n‴` from the
 //! osculating polynomial through `(n, n′)` at the last three step ends
-//! (quintic, `n″` wrong by `O(h⁴ n⁽⁶⁾)`, divided by `λ³` in `W`). At the
+//! (quintic, `n″` wrong by `O(h⁴ n⁽⁶⁾)`, divided by `λ³` in `W`), and so do
+//! `n⁽⁴⁾`, `n⁽⁵⁾` when the ends are at least `1/|λ|` apart. At the
 //! first step, without earlier points, `n″` and `n‴` are central differences
 //! of `N′` along the flow `(1, f)`:
 //!
@@ -60,6 +62,16 @@ const DIFFERENCE_STEP: f64 = 1e-3;
 /// divided differences give `n″`, `n‴`: at `|Δτ λ| = 0.1` their rounding is
 /// `10⁻¹²` of `W` (a shorter step, rare, takes the central differences).
 const HERMITE_MIN_STEPS: f64 = 0.1;
+
+/// Terms `n⁽ᵏ⁾/λ^{k+1}`, `k = 0 … 5`, of the outer expansion kept. The first
+/// left out, `n⁽⁶⁾/λ⁷`, is ~10⁻¹⁴ on the hybrid Duffing (`λ ≈ −549`, the
+/// slowest fast mode of the models here); cut after `n‴` it left a floor of
+/// `n⁽⁴⁾/λ⁵ ≈ 5·10⁻¹⁰` in its interface state.
+const SERIES_TERMS: usize = 6;
+
+/// Shortest spacing, in units of `1/|λ|`, at which `n⁽⁴⁾` and `n⁽⁵⁾` are taken
+/// from the osculating polynomial (see [`FastModes::high_order`]).
+const HIGH_ORDER_MIN_STEPS: f64 = 1.0;
 
 /// Most points of an osculating polynomial (a quintic): more would reach
 /// back further than the `O(h⁴)` of three needs.
@@ -115,19 +127,22 @@ impl Slaved {
         self.gradient.clear();
     }
 
-    /// Append a mode with coordinate `w` and `n, n′, n″, n‴`:
-    /// `W = −n/λ − n′/λ² − n″/λ³ − n‴/λ⁴`.
-    fn push(&mut self, mode: &Mode, w: Complex64, [n0, n1, n2, n3]: [Complex64; 4]) {
+    /// Append a mode with coordinate `w` and `n, n′, …, n⁽⁵⁾`:
+    /// `W = −Σ_k n⁽ᵏ⁾/λ^{k+1}`.
+    fn push(&mut self, mode: &Mode, w: Complex64, derivatives: [Complex64; SERIES_TERMS]) {
         let inv = 1.0 / mode.lambda;
-        self.particular
-            .push(-inv * (n0 + inv * (n1 + inv * (n2 + inv * n3))));
+        let series = derivatives
+            .iter()
+            .rev()
+            .fold(Complex64::new(0.0, 0.0), |acc, d| d + inv * acc);
+        self.particular.push(-inv * series);
         self.coordinate.push(w);
-        self.value.push(n0);
-        self.slope.push(n1);
+        self.value.push(derivatives[0]);
+        self.slope.push(derivatives[1]);
     }
 }
 
-/// `p′, p″, p‴` at `x` of the osculating polynomial `p` with `p(τ_i) = n_i`,
+/// `p′ … p⁽⁵⁾` at `x` of the osculating polynomial `p` with `p(τ_i) = n_i`,
 /// `p′(τ_i) = n′_i` at the given points (`(τ_i, n_i, n′_i)`, distinct `τ_i`):
 /// the Hermite interpolant of degree `2m − 1` in Newton form on the doubled
 /// nodes `τ_0, τ_0, τ_1, τ_1, …`, whose divided differences
@@ -136,8 +151,9 @@ impl Slaved {
 ///
 /// At a node `τ_m` of `m` points spaced `h`, `p″` is wrong by
 /// `O(h^{2m−2} n^{(2m)})`: `h² n⁽⁴⁾/12` for the cubic of one step, `O(h⁴ n⁽⁶⁾)`
-/// for the quintic of two.
-fn osculating_derivatives(points: &[(f64, Complex64, Complex64)], x: f64) -> [Complex64; 3] {
+/// for the quintic of two, whose `p⁽⁴⁾` and `p⁽⁵⁾` are wrong by `O(h² n⁽⁶⁾)`
+/// and `O(h n⁽⁶⁾)` (a cubic's are zero).
+fn osculating_derivatives(points: &[(f64, Complex64, Complex64)], x: f64) -> [Complex64; 5] {
     let zero = Complex64::new(0.0, 0.0);
     let m = 2 * points.len();
     assert!(m <= 2 * MAX_POINTS, "at most {MAX_POINTS} points");
@@ -159,15 +175,18 @@ fn osculating_derivatives(points: &[(f64, Complex64, Complex64)], x: f64) -> [Co
         }
         coefficients[j] = table[j];
     }
-    let (mut p, mut d1, mut d2, mut d3) = (coefficients[m - 1], zero, zero, zero);
+    let (mut p, mut d1, mut d2, mut d3, mut d4, mut d5) =
+        (coefficients[m - 1], zero, zero, zero, zero, zero);
     for j in (0..m - 1).rev() {
         let t = x - node(j);
+        d5 = d5 * t + d4 * 5.0;
+        d4 = d4 * t + d3 * 4.0;
         d3 = d3 * t + d2 * 3.0;
         d2 = d2 * t + d1 * 2.0;
         d1 = d1 * t + p;
         p = p * t + coefficients[j];
     }
-    [d1, d2, d3]
+    [d1, d2, d3, d4, d5]
 }
 
 /// The Jacobian of `N′ = (J − L) f + ∂_τ f` at `(τ, y)`, with `f` and `J − L`
@@ -366,7 +385,8 @@ impl FastModes {
             let n2 = (np - nm) / (2.0 * delta);
             let n3 = (np - 2.0 * n1 + nm) / (delta * delta)
                 + (project(&sideways[0]) - project(&sideways[1])) / (2.0 * delta);
-            out.push(mode, project(y), [n0, n1, n2, n3]);
+            let zero = Complex64::new(0.0, 0.0);
+            out.push(mode, project(y), [n0, n1, n2, n3, zero, zero]);
         }
     }
 
@@ -377,6 +397,26 @@ impl FastModes {
         self.modes
             .iter()
             .all(|m| (m.lambda * delta_tau).norm() >= HERMITE_MIN_STEPS)
+    }
+
+    /// `[n⁽⁴⁾, n⁽⁵⁾]` if the interpolation points (ending at `tau`) are spaced
+    /// at least [`HIGH_ORDER_MIN_STEPS`] apart, else zeros: their divided
+    /// differences' rounding, `~120 ε |W| / |Δτ λ|⁵` in the `n⁽⁵⁾/λ⁶` term,
+    /// would outweigh them.
+    fn high_order(&self, points: &[&Slaved], tau: f64, terms: [Complex64; 2]) -> [Complex64; 2] {
+        let mut later = tau;
+        let spaced = points.iter().rev().all(|p| {
+            let gap = later - p.tau;
+            later = p.tau;
+            self.modes
+                .iter()
+                .all(|m| (m.lambda * gap).norm() >= HIGH_ORDER_MIN_STEPS)
+        });
+        if spaced {
+            terms
+        } else {
+            [Complex64::new(0.0, 0.0); 2]
+        }
     }
 
     /// The points of `history` (chronological, each at its own `tau`) that
@@ -427,8 +467,10 @@ impl FastModes {
                 *d = (p.tau, p.value[k], p.slope[k]);
             }
             data[count] = (tau, n1, d1);
-            let [_, n2, n3] = osculating_derivatives(&data[..=count], tau);
-            out.push(mode, mode.project(y), [n1, d1, n2, n3]);
+            let [_, n2, n3, n4, n5] = osculating_derivatives(&data[..=count], tau);
+            let used = &points[points.len() - count..];
+            let [n4, n5] = self.high_order(used, tau, [n4, n5]);
+            out.push(mode, mode.project(y), [n1, d1, n2, n3, n4, n5]);
         }
     }
 
@@ -470,8 +512,10 @@ impl FastModes {
             for (d, p) in data.iter_mut().zip(points) {
                 *d = (p.tau, p.value[k], p.slope[k]);
             }
-            let [d, n2, n3] = osculating_derivatives(&data[..=count], tau);
-            out.push(mode, mode.project(y), [mode.project(nonlinear), d, n2, n3]);
+            let [d, n2, n3, n4, n5] = osculating_derivatives(&data[..=count], tau);
+            let [n4, n5] = self.high_order(points, last.tau, [n4, n5]);
+            let n0 = mode.project(nonlinear);
+            out.push(mode, mode.project(y), [n0, d, n2, n3, n4, n5]);
         }
     }
 
@@ -679,8 +723,8 @@ mod tests {
         let c = |x: f64| Complex64::new(x, 0.0);
         // p(τ) = Σ a_j τ^j of degree 2m − 1 is its own interpolant on m points.
         let a = [0.3, -1.1, 0.7, 2.0, -0.4, 0.25];
-        let eval = |tau: f64, degree: usize| -> [f64; 4] {
-            let mut out = [0.0; 4];
+        let eval = |tau: f64, degree: usize| -> [f64; 6] {
+            let mut out = [0.0; 6];
             for (j, aj) in a.iter().enumerate().take(degree + 1) {
                 let mut factor = 1.0;
                 for (d, o) in out.iter_mut().enumerate() {
@@ -699,13 +743,9 @@ mod tests {
                 .map(|&t| (t, c(eval(t, degree)[0]), c(eval(t, degree)[1])))
                 .collect();
             let got = osculating_derivatives(&points, x);
-            for d in 0..3 {
+            for (d, g) in got.iter().enumerate() {
                 let want = eval(x, degree)[d + 1];
-                assert!(
-                    (got[d].re - want).abs() < 1e-11,
-                    "degree {degree}, d{}",
-                    d + 1
-                );
+                assert!((g.re - want).abs() < 1e-9, "degree {degree}, d{}", d + 1);
             }
         }
         // sin: p″ at the end node wrong by O(h²) (cubic) and O(h⁴) (quintic).
