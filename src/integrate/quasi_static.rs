@@ -13,7 +13,7 @@
 //!
 //! (Hairer & Wanner, *Solving ODEs II*, §VI.2: the outer expansion of a
 //! singularly perturbed problem). The series is truncated after `n⁽⁵⁾/λ⁶`
-//! ([`SERIES_TERMS`]): each term is smaller than the last by about the
+//! (`SERIES_TERMS`): each term is smaller than the last by about the
 //! slow rate over `|λ|` (`4/549` on the hybrid Duffing, `4/2365` on the
 //! paper's interface).
 //!
@@ -391,7 +391,7 @@ impl FastModes {
     }
 
     /// Whether points `Δτ` apart are far enough for the divided differences
-    /// of [`osculating_derivatives`]: their rounding, `~12 ε |n| / |Δτ|³` in
+    /// of `osculating_derivatives`: their rounding, `~12 ε |n| / |Δτ|³` in
     /// `n‴`, reaches `W` as `12 ε |W| / |Δτ λ|³`.
     fn resolves(&self, delta_tau: f64) -> bool {
         self.modes
@@ -400,7 +400,7 @@ impl FastModes {
     }
 
     /// `[n⁽⁴⁾, n⁽⁵⁾]` if the interpolation points (ending at `tau`) are spaced
-    /// at least [`HIGH_ORDER_MIN_STEPS`] apart, else zeros: their divided
+    /// at least `HIGH_ORDER_MIN_STEPS` apart, else zeros: their divided
     /// differences' rounding, `~120 ε |W| / |Δτ λ|⁵` in the `n⁽⁵⁾/λ⁶` term,
     /// would outweigh them.
     fn high_order(&self, points: &[&Slaved], tau: f64, terms: [Complex64; 2]) -> [Complex64; 2] {
@@ -438,7 +438,7 @@ impl FastModes {
     /// `W` at a step end `τ` with `y`, `N(τ, y)` and `N′(τ, y)` given:
     /// `n″(τ)`, `n‴(τ)` from the osculating polynomial of `n` through
     /// `(n, n′)` at `τ` and at the earlier points `history` (chronological;
-    /// one point makes a cubic, two a quintic, see [`osculating_derivatives`]).
+    /// one point makes a cubic, two a quintic, see `osculating_derivatives`).
     /// Its error reaches `W` divided by `λ³` and `λ⁴`. Without a usable
     /// earlier point this takes [`FastModes::slaved`].
     #[allow(clippy::too_many_arguments)]
