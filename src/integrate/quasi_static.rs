@@ -520,7 +520,7 @@ impl FastModes {
     }
 
     /// `∇W` of every mode into `out.gradient`, from `J − L` and `∇N′`
-    /// ([`jacobian_of_n_prime`]) at the point: the derivative of the first two
+    /// (`jacobian_of_n_prime`) at the point: the derivative of the first two
     /// terms of `W`,
     ///
     /// `∇W = −(ℓᵀ(J − L) + ℓᵀ∇N′/λ)/λ`
