@@ -1207,12 +1207,14 @@ mod tests {
     #[test]
     fn global_error_stays_within_thirty_tolerances_on_both_models() {
         // Measured err/tol (full grid 1e-5…1e-11, examples/tolerance_proportionality):
-        // pendulum μ̄ = 0.7 ≤ 2.2, μ̄ = 1.2 (τ ≤ 20) ≤ 4.0; Duffing F = 0.2
-        // ≤ 4.6 to 1e-10 and 46 at 1e-11, F = 0.5 ≤ 16. Asserted with a margin of 3.
+        // pendulum μ̄ = 0.7 ≤ 2.3, μ̄ = 1.2 (τ ≤ 20) ≤ 3.8; Duffing F = 0.2
+        // ≤ 2.1, F = 0.5 ≤ 8.5. Asserted at 10. Duffing F = 0.2 at 1e-11 guards the
+        // outer expansion's n⁽⁴⁾/λ⁵ term: cut after n‴ it left a 4.6·10⁻¹⁰ floor
+        // in the interface state (46× the tolerance).
         assert_within_ten_tolerances(
             Solver::Exp,
             &[(0.7, 1e-6, 100.0), (0.7, 1e-10, 30.0), (1.2, 1e-8, 20.0)],
-            &[(0.2, 1e-7, 100.0), (0.5, 1e-9, 20.0)],
+            &[(0.2, 1e-7, 100.0), (0.2, 1e-11, 20.0), (0.5, 1e-9, 20.0)],
         );
     }
 
