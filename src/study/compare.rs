@@ -370,24 +370,13 @@ pub fn analyse_system<S: System>(
     piece: Piece,
     coordinate: Coordinate,
     settings: &CompareSettings,
-    progress: &mut (dyn FnMut(f64) + Send),
+    progress: &mut dyn FnMut(f64),
 ) -> Result<SystemReport> {
     let (angle, velocity) = (piece.position, piece.velocity);
-    // The spectrum and the section are independent runs from y0: side by side
-    // they take the spectrum's time, not the sum (same results either way).
-    let (lyap, section) = rayon::join(
-        || {
-            lyapunov_spectrum_with_progress(
-                system,
-                0.0,
-                y0,
-                &settings.lyapunov_settings(),
-                progress,
-            )
-        },
-        || stroboscopic_section(system, 0.0, y0, &settings.section_settings()),
-    );
-    let (lyap, section): (_, StroboscopicSection) = (lyap?, section?);
+    let lyap =
+        lyapunov_spectrum_with_progress(system, 0.0, y0, &settings.lyapunov_settings(), progress)?;
+    let section: StroboscopicSection =
+        stroboscopic_section(system, 0.0, y0, &settings.section_settings())?;
     let projection = section.projection(angle, velocity);
     let points_2d: Vec<[f64; 2]> = projection.iter().map(|&(a, b)| [a, b]).collect();
     let mut corr_settings = settings.correlation.clone();
