@@ -44,6 +44,21 @@ fn tight_trajectory<S: System + crate::models::RigidStart>(
         .collect()
 }
 
+/// The rigid-start trajectory of `system` at τ = 2 and 5 within 1e-10 of the
+/// stored values `expect` (the hand-eliminated models' trajectories).
+fn assert_stored_trajectory<S: System + RigidStart>(
+    name: &str,
+    system: &S,
+    expect: &[[f64; 5]; 2],
+) {
+    let got = tight_trajectory(system, &[0.0, 2.0, 5.0]);
+    for (row, want) in got[1..].iter().zip(expect) {
+        for (i, (a, b)) in row.iter().zip(want).enumerate() {
+            assert!((a - b).abs() < 1e-10, "{name} component {i}: {a} vs {b}");
+        }
+    }
+}
+
 /// Issue 11: the general construction reproduces the hand-eliminated
 /// hybrid it replaced. Reference values: the same rigid start (0.3, −0.2),
 /// Rodas5P at rtol = atol = 1e-13, sampled at τ = 2 and 5 with the code of
@@ -69,12 +84,7 @@ fn pendulum_general_construction_reproduces_the_hand_eliminated_trajectories() {
         ]),
     ];
     for (name, p, expect) in cases {
-        let got = tight_trajectory(&p.hybrid().unwrap(), &[0.0, 2.0, 5.0]);
-        for (row, want) in got[1..].iter().zip(&expect) {
-            for (i, (a, b)) in row.iter().zip(want).enumerate() {
-                assert!((a - b).abs() < 1e-10, "{name} component {i}: {a} vs {b}");
-            }
-        }
+        assert_stored_trajectory(name, &p.hybrid().unwrap(), &expect);
     }
 }
 
@@ -96,12 +106,7 @@ fn duffing_general_construction_reproduces_the_hand_eliminated_trajectories() {
         ]),
     ];
     for (name, p, expect) in cases {
-        let got = tight_trajectory(&p.hybrid().unwrap(), &[0.0, 2.0, 5.0]);
-        for (row, want) in got[1..].iter().zip(&expect) {
-            for (i, (a, b)) in row.iter().zip(want).enumerate() {
-                assert!((a - b).abs() < 1e-10, "{name} component {i}: {a} vs {b}");
-            }
-        }
+        assert_stored_trajectory(name, &p.hybrid().unwrap(), &expect);
     }
 }
 

@@ -1,5 +1,5 @@
 //! The hybrid with an **exact** actuator delay, as a delay differential
-//! equation for [`integrate::delay`](crate::integrate::delay).
+//! equation: its coupling is a [`DelayCoupling`], which the method of steps integrates.
 //!
 //! The loop (as in the interface's parts, [`DelaySplit`]): the compensator
 //! computes the reference from the command, `r = K(s) xc`, with the computed

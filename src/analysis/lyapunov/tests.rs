@@ -257,9 +257,12 @@ fn naive_discrete_qr_cannot_resolve_the_fast_exponent() {
     }
 }
 
-#[test]
-fn lorenz_spectrum_matches_the_textbook_values() {
+/// Lorenz's spectrum by `solver` against Sprott's values (*Chaos and
+/// Time-Series Analysis*, 2003): 0.9056, 0, −14.5723, within 1 %, and the
+/// sum against the trace −(10 + 1 + 8/3).
+fn assert_lorenz_textbook_spectrum(solver: Solver) {
     let s = LyapunovSettings {
+        solver,
         transient: 100.0,
         t_end: 5100.0,
         tolerances: Tolerances {
@@ -272,17 +275,22 @@ fn lorenz_spectrum_matches_the_textbook_values() {
     let want = [0.9056, 0.0, -14.5723];
     assert!(
         (l.exponents[0] - want[0]).abs() < 0.01 * want[0],
-        "{:?} ± {:?}",
+        "{solver:?}: {:?} ± {:?}",
         l.exponents,
         l.exponents_stderr
     );
-    assert!(l.exponents[1].abs() < 0.01, "{:?}", l.exponents);
+    assert!(l.exponents[1].abs() < 0.01, "{solver:?}: {:?}", l.exponents);
     assert!(
         (l.exponents[2] - want[2]).abs() < 0.01 * want[2].abs(),
-        "{:?}",
+        "{solver:?}: {:?}",
         l.exponents
     );
     assert!((l.exponents.iter().sum::<f64>() - (-10.0 - 1.0 - 8.0 / 3.0)).abs() < 1e-6 * 13.7);
+}
+
+#[test]
+fn lorenz_spectrum_matches_the_textbook_values() {
+    assert_lorenz_textbook_spectrum(LyapunovSettings::default().solver);
 }
 
 #[test]
@@ -695,31 +703,7 @@ fn a_horizon_without_room_for_the_blocks_names_t_end_and_its_least_value() {
 // The exponential Rosenbrock method's spectra (integrate does not import analysis).
 #[test]
 fn exprb_lorenz_spectrum_matches_the_textbook_values() {
-    let s = LyapunovSettings {
-        solver: Solver::Exprb,
-        transient: 100.0,
-        t_end: 5100.0,
-        tolerances: Tolerances {
-            rtol: 1e-9,
-            atol: 1e-9,
-        },
-        ..LyapunovSettings::default()
-    };
-    let l = lyapunov_spectrum(&Lorenz::default(), 0.0, &[1.0, 1.0, 20.0], &s).unwrap();
-    // Sprott's values (Chaos and Time-Series Analysis, 2003): 0.9056, 0, −14.5723.
-    let want = [0.9056, 0.0, -14.5723];
-    assert!(
-        (l.exponents[0] - want[0]).abs() < 0.01 * want[0],
-        "{:?}",
-        l.exponents
-    );
-    assert!(l.exponents[1].abs() < 0.01, "{:?}", l.exponents);
-    assert!(
-        (l.exponents[2] - want[2]).abs() < 0.01 * want[2].abs(),
-        "{:?}",
-        l.exponents
-    );
-    assert!((l.exponents.iter().sum::<f64>() + 10.0 + 1.0 + 8.0 / 3.0).abs() < 1e-6 * 13.7);
+    assert_lorenz_textbook_spectrum(Solver::Exprb);
 }
 
 #[test]
