@@ -7,8 +7,8 @@
 //! and DP5 / exp are printed after the group (ratios of one run are what the
 //! shared machine measures reliably).
 //!
-//! Run: `cargo bench --bench compare` (DP5 takes tens of seconds per call:
-//! `cargo bench --bench compare -- "mu_bar = 1.2"` for one μ̄).
+//! Run: `cargo bench -p hybridsim-bench --bench compare` (DP5 takes tens of seconds per call:
+//! `cargo bench -p hybridsim-bench --bench compare -- "mu_bar = 1.2"` for one μ̄).
 
 use criterion::{criterion_group, criterion_main, Criterion};
 use hybridsim::integrate::Solver;

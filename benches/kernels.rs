@@ -1,7 +1,7 @@
 //! Kernel benchmarks: correlation exponent, hybrid Lyapunov spectrum, a μ̄ sweep.
 //!
 //! ```text
-//! cargo bench --bench kernels
+//! cargo bench -p hybridsim-bench --bench kernels
 //! ```
 //!
 //! - `correlation_exponent` on 1600 and 10⁵ Hénon-map points (generated here;

@@ -1,7 +1,7 @@
 //! Criterion benchmarks of the integrators on the paper's hybrid pendulum.
 //!
 //! ```text
-//! cargo bench --bench solvers
+//! cargo bench -p hybridsim-bench --bench solvers
 //! ```
 //!
 //! - one right-hand side + Jacobian evaluation of the hybrid (the unit of work
