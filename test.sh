@@ -16,7 +16,7 @@ pip_log="$(mktemp)"
     maturin pytest numpy pandas matplotlib "dask[distributed]" mypy
 ) >"$pip_log" 2>&1 &
 pip_pid=$!
-trap 'kill "$pip_pid" 2>/dev/null || true' EXIT
+trap 'kill "$pip_pid" 2>/dev/null || true; rm -f "$pip_log"' EXIT
 
 # Doc tests are compiled by rustdoc, which does not take the test profile's
 # opt-level: unoptimised, the examples that integrate (Lorenz's spectrum in
@@ -28,7 +28,6 @@ if ! wait "$pip_pid"; then
   cat "$pip_log" >&2
   exit 1
 fi
-rm -f "$pip_log"
 venv="$(cd "$venv" && pwd)"
 # The extension, built from this tree by maturin (called by pip without build
 # isolation, found on PATH) in the dev profile, which `cargo test` inherits,
