@@ -32,14 +32,8 @@ fn main() {
         parameters: Vec::new(),
         initial: InitialState::default(),
         axes: vec![
-            Axis {
-                name: "mu_bar".into(),
-                values: grid(0.5, 3.5),
-            },
-            Axis {
-                name: "k_i".into(),
-                values: grid(0.5, 10.0),
-            },
+            Axis::numbers("mu_bar", grid(0.5, 3.5)),
+            Axis::numbers("k_i", grid(0.5, 10.0)),
         ],
         run: RunSpec {
             t_end,

@@ -13,6 +13,12 @@ printf 'l_c = "x"\n' > string.toml
 printf 'mu_bar =\n' > broken.toml
 printf 'k33 = 2\n' > duffing-typo.toml
 ln -s loop.csv loop.csv
+axis='[[axis]]\nname = "k_p"\nvalues = [8.0, 10.0]\n'
+printf "model = \"pendulum\"\n[parameters]\ncompensator = \"leed\"\n$axis" > choice-typo.toml
+printf "model = \"pendulum\"\n[parameters]\nk_p = 3\n$axis" > override.toml
+printf "model = \"pendulum\"\n$axis[run]\nt_end = 5\ntransient = 10\n" > short.toml
+printf 'model = "pendulum"\n[[axis]]\nname = "hybrid_state[9]"\nvalues = [0.0]\n' > state9.toml
+printf 'model = "pendulum"\n[[axis]]\nname = "compensator"\nvalues = [0.0, 1.0]\n' > choice-numbers.toml
 while IFS= read -r cmd; do
   [ -z "$cmd" ] && continue
   err="$(eval "\"$bin\" $cmd" 2>&1 >/dev/null)"
@@ -66,4 +72,10 @@ compare --mu-bar 1.2 --delay 0.05 --pade-order 6
 compare --l-c 0.9 --delay 60 --delay-model exact --t-end 300 --transient 100 --l2-time 50
 sweep --param mu_bar --values 1 --delay 0.01 --delay-model exact
 reproduce --jobs 0
+study choice-typo.toml --out s
+study choice-numbers.toml --out s
+study override.toml --out s
+study short.toml --out s
+study state9.toml --out s
+sweep --param pade_order --values 1.5
 CASES

@@ -357,10 +357,10 @@ fn sweep_writes_table_json_and_plots_independent_of_threads() {
     assert!(rows[0].starts_with("value,reference_lambda1,"));
     for row in &rows[1..] {
         let cells: Vec<&str> = row.split(',').collect();
-        // μ̄ = 0.7: both periodic, λ1 < 0; err_λ1 finite.
+        // μ̄ = 0.7: both periodic, λ1 < 0; err_λ1 (Eq. 31, both chaotic) empty.
         assert_eq!((cells[3], cells[7]), ("periodic", "periodic"), "{row}");
         assert!(cells[5].parse::<f64>().unwrap() < 0.0, "{row}");
-        assert!(cells[9].parse::<f64>().unwrap().is_finite(), "{row}");
+        assert_eq!(cells[9], "", "{row}");
     }
     let json: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(a.join("sweep.json")).unwrap()).unwrap();

@@ -113,9 +113,12 @@ fn a_two_d_study_equals_its_points_analysed_one_by_one() {
                 row[col("hybrid_classification")],
                 hr.classification.to_string()
             );
+            // Eq. 31 where both are chaotic, empty elsewhere (as `compare`).
+            let both_chaotic =
+                (r.classification, hr.classification) == (RegimeKind::Chaotic, RegimeKind::Chaotic);
             assert_eq!(
-                num("err_lambda1"),
-                relative_error(r.exponents[0], hr.exponents[0])
+                row[col("err_lambda1")].parse::<f64>().ok(),
+                both_chaotic.then(|| relative_error(r.exponents[0], hr.exponents[0]))
             );
             let i = p.interface().unwrap().error_at(p.omega);
             assert_eq!(num("interface_magnitude_error"), i.magnitude_error);

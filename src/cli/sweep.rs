@@ -8,16 +8,15 @@ use super::progress::Progress;
 use anyhow::{Context, Result};
 use clap::Args;
 use hybridsim::models::registry::short;
-use hybridsim::models::{ParameterSet, SplitSystem};
+use hybridsim::models::{ParameterSet, ParameterValues, SplitSystem};
 use hybridsim::output::{design, plot, write_atomically};
 use hybridsim::study::checkpoint::{fnv1a_hex, DirLock, JournalError};
 use hybridsim::study::design::{geometric_grid, linear_grid, DesignPoint, DesignSweep};
 use hybridsim::study::journal::StudyJournal;
-use hybridsim::study::run::{run_study, Shard, StudyControl};
+use hybridsim::study::run::{check_study, run_study, Shard, StudyControl};
 use hybridsim::study::simulate::InitialState;
 use hybridsim::study::spec::{Axis, Measure, RunSpec, StudySpec};
 use hybridsim::study::sweep::PointSettings;
-use hybridsim::system::System;
 use std::path::{Path, PathBuf};
 
 /// Flags of `sweep`.
@@ -121,24 +120,24 @@ pub fn run(a: SweepArgs) -> Result<()> {
     let jobs = super::jobs(a.jobs)?;
     let initial = a.initial.initial_state();
     with_model!(choice, base => {
-        check_points(base, &parameter, &values, &settings, &initial)
-            .map_err(|e| in_flag_terms(e.into(), &[&COMMON_FLAGS]))?
-    });
-    prepare_output_dir(&a.out)?;
-    let pool = rayon::ThreadPoolBuilder::new()
-        .num_threads(jobs)
-        .build()
-        .context("cannot start worker threads")?;
-    with_model!(choice, base => {
         hybridsim::study::design::design_points(base, &parameter, &values)
             .map_err(|e| in_flag_terms(e.into(), &[&SWEEP_FLAGS]))?;
         let spec = sweep_study(base, &parameter, &values, &settings, &initial);
+        // Input that would fail every point alike is refused before the
+        // output directory is made (see `check_study`).
+        check_study(&spec).map_err(|e| in_flag_terms(e.into(), &[&COMMON_FLAGS, &SWEEP_FLAGS]))?;
+        prepare_output_dir(&a.out)?;
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(jobs)
+            .build()
+            .context("cannot start worker threads")?;
         let sweep = run_as_study(&spec, base, &a.out, a.fresh, &pool)?;
         write_sweep(&sweep, &a.out)
     })
 }
 
-/// The sweep as a 1-D design study: every parameter of `base` fixed, one axis.
+/// The sweep as a 1-D design study: every parameter of `base` but the swept
+/// one fixed (numbers and choices), one axis.
 fn sweep_study<M: SplitSystem>(
     base: &M,
     parameter: &str,
@@ -148,15 +147,15 @@ fn sweep_study<M: SplitSystem>(
 ) -> StudySpec {
     StudySpec {
         model: M::MODEL.to_string(),
-        parameters: M::specs()
-            .iter()
-            .filter_map(|s| Some((s.name.to_string(), base.get(s.name)?)))
+        // Every parameter but the swept one, numbers and choices alike: the
+        // interface's parts reach every point and the journal's key.
+        parameters: base
+            .values()
+            .into_iter()
+            .filter(|(name, _)| name != parameter)
             .collect(),
         initial: initial.clone(),
-        axes: vec![Axis {
-            name: parameter.to_string(),
-            values: values.to_vec(),
-        }],
+        axes: vec![Axis::numbers(parameter, values.to_vec())],
         run: RunSpec {
             t_end: settings.t_end,
             transient: settings.transient,
@@ -230,52 +229,6 @@ fn run_as_study<M: SplitSystem>(
         initial: spec.initial.clone(),
         points,
     })
-}
-
-/// Check, before the first point, what would make every point fail alike:
-/// a non-finite initial state, the tolerances, and for each value the horizon
-/// against the transient and QR interval ([`PointSettings::validate`]) and the
-/// length of `--hybrid-state` against the hybrid's dimension. A check that
-/// depends on the swept value (the forcing period when `omega` is swept, the
-/// dimension when `m_a` crosses 0) refuses the sweep only if it fails at every
-/// value; otherwise the failing points carry their reason, as points whose
-/// interface is unstable do.
-///
-/// # Errors
-/// The first failure, when every value fails.
-fn check_points<M: SplitSystem>(
-    base: &M,
-    parameter: &str,
-    values: &[f64],
-    settings: &PointSettings,
-    initial: &InitialState,
-) -> hybridsim::Result<()> {
-    initial.validate()?;
-    settings.tolerances.validate()?;
-    let mut first = None;
-    for &v in values {
-        let mut p = *base;
-        // Unknown names and out-of-range values: `design_sweep` refuses the grid.
-        if p.set(parameter, v).is_err() || p.validate_ranges().is_err() {
-            return Ok(());
-        }
-        let Ok(reference) = p.reference() else {
-            return Ok(());
-        };
-        let period = reference.forcing_period().unwrap_or(f64::NAN);
-        let check = settings.validate(period).and_then(|()| match p.hybrid() {
-            Ok(h) => initial.validate_for(&h),
-            // An unrealisable interface at this value is this point's failure.
-            Err(_) => Ok(()),
-        });
-        match check {
-            Ok(()) => return Ok(()),
-            Err(e) => {
-                first.get_or_insert(e);
-            }
-        }
-    }
-    first.map_or(Ok(()), Err)
 }
 
 /// Write a finished sweep's files and print its table.

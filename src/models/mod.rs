@@ -13,6 +13,7 @@ pub mod reference;
 pub mod registry;
 pub mod rossler;
 pub mod split;
+pub mod value;
 pub mod van_der_pol;
 
 pub use duffing::{DuffingHybrid, DuffingParameters, DuffingReference};
@@ -31,4 +32,5 @@ pub use rossler::Rossler;
 pub use split::{
     model_info, Coordinate, ModelInfo, Piece, RigidStart, SplitLayout, SplitSystem, MODELS,
 };
+pub use value::{FileValue, ParameterValue, ParameterValues};
 pub use van_der_pol::ForcedVanDerPol;

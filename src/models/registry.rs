@@ -10,6 +10,8 @@
 //! messages, table/CSV headers and the sweepable parameter lists all read the
 //! registry, so a parameter added to it appears everywhere at once.
 
+#[cfg(feature = "config")]
+use super::value::ParameterValues;
 use crate::error::{Error, Result};
 
 /// One end of a valid range.
@@ -30,6 +32,8 @@ pub enum Range {
     Interval(Bound, Bound),
     /// Above a bound, `+∞` included (a filter bandwidth whose limit `∞` is "no filter").
     AboveOrInfinite(Bound),
+    /// The whole numbers in `[lo, hi]` (an order).
+    Integers(f64, f64),
 }
 
 impl Range {
@@ -72,6 +76,7 @@ impl Range {
                 };
                 above && below
             }
+            Range::Integers(lo, hi) => v.fract() == 0.0 && v >= lo && v <= hi,
             Range::AboveOrInfinite(_) => unreachable!("handled above"),
         }
     }
@@ -98,6 +103,7 @@ impl Range {
                 Bound::Closed(a) => format!("a number >= {} or inf", short(a)),
                 Bound::Open(a) => format!("a number > {} or inf", short(a)),
             },
+            Range::Integers(lo, hi) => format!("an integer in [{}, {}]", short(lo), short(hi)),
         }
     }
 }
@@ -465,25 +471,9 @@ pub fn parse_config_into<P: ParameterSet>(text: &str, base: P) -> Result<P> {
         ),
     })?;
     let mut p = base;
-    let mut names = P::names();
-    names.extend(P::choice_specs().iter().map(|c| c.name));
+    let names = P::all_names();
     for (key, value) in &table {
-        if let Some(choice) = P::choice_spec(key) {
-            let toml::Value::String(option) = value else {
-                return Err(Error::Config {
-                    reason: format!(
-                        "config key `{key}` must be a string, one of {}, got {}",
-                        choice.names().join(", "),
-                        value.type_str()
-                    ),
-                });
-            };
-            p.set_choice(key, option).map_err(|e| Error::Config {
-                reason: format!("config key `{key}`: {e}"),
-            })?;
-            continue;
-        }
-        if P::spec(key).is_none() {
+        if P::kind_of(key).is_none() {
             return Err(Error::Config {
                 reason: format!(
                     // Escaped: a quoted TOML key may hold a newline (found by fuzzing).
@@ -494,19 +484,10 @@ pub fn parse_config_into<P: ParameterSet>(text: &str, base: P) -> Result<P> {
                 ),
             });
         }
-        let v = match value {
-            toml::Value::Float(f) => *f,
-            toml::Value::Integer(i) => *i as f64,
-            other => {
-                return Err(Error::Config {
-                    reason: format!(
-                        "config key `{key}` must be a number, got {}",
-                        other.type_str()
-                    ),
-                })
-            }
-        };
-        p.set(key, v)?;
+        let value = super::value::from_toml::<P>(key, value).map_err(|why| Error::Config {
+            reason: format!("config key `{key}` {why}"),
+        })?;
+        p.set_value(key, &value)?;
     }
     Ok(p)
 }
@@ -832,16 +813,13 @@ pub const EXTRAP_TIME: ParameterSpec = part_parameter(
     Range::closed(0.0, 1e6),
 );
 /// Polynomial order `n` of the extrapolation compensator.
-pub const EXTRAP_ORDER: ParameterSpec = ParameterSpec {
-    range_note: "(an integer)",
-    ..part_parameter(
-        "extrap_order",
-        "n",
-        "polynomial order of the extrapolation compensator",
-        3.0,
-        Range::closed(1.0, 4.0),
-    )
-};
+pub const EXTRAP_ORDER: ParameterSpec = part_parameter(
+    "extrap_order",
+    "n",
+    "polynomial order of the extrapolation compensator",
+    3.0,
+    Range::Integers(1.0, 4.0),
+);
 /// Low-pass time constant `τf` that makes the extrapolation proper.
 pub const EXTRAP_FILTER: ParameterSpec = part_parameter(
     "extrap_filter",
@@ -859,16 +837,13 @@ pub const DELAY: ParameterSpec = part_parameter(
     Range::closed(0.0, 1e6),
 );
 /// Order `K` of the Padé approximant of the delay.
-pub const PADE_ORDER: ParameterSpec = ParameterSpec {
-    range_note: "(an integer)",
-    ..part_parameter(
-        "pade_order",
-        "K",
-        "order of the delay's Padé approximant",
-        6.0,
-        Range::closed(1.0, 10.0),
-    )
-};
+pub const PADE_ORDER: ParameterSpec = part_parameter(
+    "pade_order",
+    "K",
+    "order of the delay's Padé approximant",
+    6.0,
+    Range::Integers(1.0, 10.0),
+);
 /// RTHS benchmark servo-valve gain `a1β0` (Silva et al. 2020).
 pub const RTHS_A1_BETA0: ParameterSpec = part_parameter(
     "rths_a1_beta0",

@@ -124,7 +124,7 @@ pub fn row(spec: &StudySpec, p: &StudyPoint) -> String {
     let ok = |r: &PointOutcome<PointResult>| r.as_ref().ok().cloned();
     let (r, h) = (ok(&p.reference), ok(&p.hybrid));
     let mut cells = vec![p.index.to_string()];
-    cells.extend(p.values.iter().map(f64::to_string));
+    cells.extend(spec.axes.iter().zip(&p.values).map(|(a, &v)| a.label(v)));
     for m in &spec.run.measures {
         match m {
             Measure::Lambda1 => {
@@ -451,7 +451,7 @@ impl<'a> StudyWriter<'a> {
                     .axes
                     .iter()
                     .zip(&p.values)
-                    .map(|(a, v)| format!("{} = {v}", a.name))
+                    .map(|(a, &v)| format!("{} = {}", a.name, a.label(v)))
                     .collect();
                 let why: Vec<String> = failures
                     .iter()
@@ -646,6 +646,10 @@ impl<'a> StudyWriter<'a> {
             ),
         );
         for a in &s.axes {
+            if !a.options.is_empty() {
+                row(&format!("axis {}", a.name), a.options.join(", "));
+                continue;
+            }
             let (lo, hi) = a
                 .values
                 .iter()

@@ -9,7 +9,6 @@
 //! reference does not depend on the interface or the split, so for those
 //! parameters it is computed once.
 
-use super::compare::relative_error;
 use super::simulate::InitialState;
 use super::sweep::{
     analyse_point, par_map, PointFailure, PointOutcome, PointResult, PointSettings,
@@ -111,10 +110,7 @@ pub fn design_sweep<M: SplitSystem>(
                     analyse_point(&h, &y0, settings)
                 })
                 .map_err(PointFailure::from);
-            let err_lambda1 = match (&reference, &hybrid) {
-                (Ok(r), Ok(h)) => Some(relative_error(r.exponents[0], h.exponents[0])),
-                _ => None,
-            };
+            let err_lambda1 = super::sweep::err_lambda1(&reference, &hybrid);
             let interface = p
                 .interface()
                 .ok()
@@ -290,7 +286,8 @@ mod tests {
                 point.hybrid.as_ref().unwrap().classification,
                 RegimeKind::Periodic
             );
-            assert!(point.err_lambda1.unwrap().is_finite());
+            // Both periodic: Eq. 31's premise (both chaotic) does not hold.
+            assert_eq!(point.err_lambda1, None);
             assert_eq!(
                 point.interface,
                 Some(p.interface().unwrap().error_at(p.omega))

@@ -18,7 +18,9 @@ use super::sweep::{analyse_point, par_map, PointFailure, PointOutcome, PointResu
 use crate::analysis::{correlation_exponent, CorrelationSettings, PeriodicComponent, RegimeKind};
 use crate::error::{Error, Result};
 use crate::models::registry::short;
-use crate::models::{Coordinate, DuffingParameters, InterfaceError, Parameters, SplitSystem};
+use crate::models::{
+    Coordinate, DuffingParameters, InterfaceError, ParameterValues, Parameters, SplitSystem,
+};
 use crate::system::System;
 use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
@@ -254,7 +256,7 @@ pub struct PointInputs<M> {
 pub fn base_parameters<M: SplitSystem>(spec: &StudySpec) -> Result<M> {
     let mut p = M::default();
     for (name, v) in &spec.parameters {
-        p.set(name, *v)?;
+        p.set_value(name, v)?;
     }
     Ok(p)
 }
@@ -274,10 +276,11 @@ pub fn point_inputs<M: SplitSystem>(
         initial: spec.initial.clone(),
         hybrid_state: Vec::new(),
     };
-    for (axis, v) in spec.axes.iter().zip(spec.values_of(index)) {
+    for (axis, i) in spec.axes.iter().zip(spec.positions_of(index)) {
+        let v = axis.values[i];
         match axis.target(&spec.model)? {
             AxisTarget::Parameter(name) => {
-                inputs.parameters.set(&name, v)?;
+                inputs.parameters.set_value(&name, &axis.value(i))?;
                 if let Some(s) = M::spec(&name) {
                     s.check(v)?;
                 }
@@ -356,10 +359,7 @@ pub fn analyse_study_point<M: SplitSystem>(
         .map_err(PointFailure::from);
     let both_chaotic = matches!((&reference, &hybrid), (Ok(r), Ok(h))
         if r.classification == RegimeKind::Chaotic && h.classification == RegimeKind::Chaotic);
-    let err_lambda1 = match (&reference, &hybrid) {
-        (Ok(r), Ok(h)) => Some(relative_error(r.exponents[0], h.exponents[0])),
-        _ => None,
-    };
+    let err_lambda1 = super::sweep::err_lambda1(&reference, &hybrid);
     let err_dl = match (&reference, &hybrid) {
         (Ok(r), Ok(h)) if both_chaotic && run.measures(Measure::ErrDl) => r
             .lyapunov_dimension
@@ -491,12 +491,33 @@ pub struct StudyControl<'a> {
     pub interrupt: Option<&'a AtomicBool>,
 }
 
-/// Check every point's inputs before any runs (the grid is the user's input).
+/// Check the whole study before any point runs: the spec
+/// ([`StudySpec::validate`]), every point's inputs (the grid is the user's
+/// input), and what would make every point fail alike.
+///
+/// The last is checked at each point: the run's horizon against its
+/// transient and QR interval ([`PointSettings::validate`](super::sweep::PointSettings::validate),
+/// which depends on the forcing period), the hybrid's construction (its
+/// interface's realisation and stability, the delay model) and its initial
+/// state (`[initial]`, `hybrid_state[k]` axes against its dimension). A
+/// study is refused only when this fails at **every** point, with the first
+/// point's reason: a failure at some values (an unstable interface at high
+/// gains) is those points' result, which the study reports.
 ///
 /// # Errors
-/// The first point whose values are out of range, naming the point.
+/// The first point whose values are out of range, naming the point; the
+/// first point's failure when every point fails.
 pub fn check_study(spec: &StudySpec) -> Result<()> {
     with_study_model(spec, CheckAll)
+}
+
+/// Whether point `inputs` can run: its horizon, its hybrid and the hybrid's start.
+fn check_point<M: SplitSystem>(spec: &StudySpec, inputs: &PointInputs<M>) -> Result<()> {
+    let reference = inputs.parameters.reference()?;
+    let period = reference.forcing_period().unwrap_or(f64::NAN);
+    spec.run.point_settings().validate(period)?;
+    let hybrid = inputs.parameters.hybrid()?;
+    hybrid_initial(&hybrid, &inputs.initial, &inputs.hybrid_state).map(|_| ())
 }
 
 struct CheckAll;
@@ -517,10 +538,23 @@ impl ModelTask for CheckAll {
     fn run<M: SplitSystem>(self, spec: &StudySpec) -> Result<()> {
         spec.validate()?;
         let base: M = base_parameters(spec)?;
+        let mut first_failure = None;
+        let mut one_runs = false;
         for k in 0..spec.points() {
-            point_inputs(spec, &base, k).map_err(|e| in_point(spec, k, e))?;
+            let inputs = point_inputs(spec, &base, k).map_err(|e| in_point(spec, k, e))?;
+            if !one_runs {
+                match check_point(spec, &inputs) {
+                    Ok(()) => one_runs = true,
+                    Err(e) => {
+                        first_failure.get_or_insert(e);
+                    }
+                }
+            }
         }
-        Ok(())
+        match first_failure {
+            Some(e) if !one_runs => Err(e),
+            _ => Ok(()),
+        }
     }
 }
 
@@ -680,7 +714,7 @@ mod tests {
     fn spec(axes: Vec<Axis>, measures: Vec<Measure>) -> StudySpec {
         StudySpec {
             model: "pendulum".into(),
-            parameters: vec![("mu_bar".into(), 0.7)],
+            parameters: vec![("mu_bar".into(), 0.7.into())],
             initial: InitialState::default(),
             axes,
             run: RunSpec {
@@ -715,10 +749,7 @@ mod tests {
         // A 1-D study over k_d equals design_sweep over the same values.
         let values = vec![0.0, 0.2];
         let s = spec(
-            vec![Axis {
-                name: "k_d".into(),
-                values: values.clone(),
-            }],
+            vec![Axis::numbers("k_d", values.clone())],
             vec![Measure::Lambda1, Measure::Interface],
         );
         let mut points = Vec::new();
@@ -765,10 +796,7 @@ mod tests {
     #[test]
     fn out_of_range_values_are_refused_naming_the_point() {
         let s = spec(
-            vec![Axis {
-                name: "k_d".into(),
-                values: vec![0.1, -1.0],
-            }],
+            vec![Axis::numbers("k_d", vec![0.1, -1.0])],
             vec![Measure::Lambda1],
         );
         let e = check_study(&s).unwrap_err().to_string();

@@ -11,7 +11,7 @@ use super::simulate::InitialState;
 use super::spec::{Axis, Measure, RunSpec, StudySpec};
 use crate::error::Result;
 use crate::integrate::{Solver, Tolerances};
-use crate::models::{ParameterSet, Parameters};
+use crate::models::{ParameterValues, Parameters};
 use serde::{Deserialize, Serialize};
 
 /// Settings of the two showcase studies.
@@ -84,19 +84,18 @@ impl ShowcaseSettings {
         initial: &InitialState,
     ) -> Result<StudySpec> {
         let axis = |name: &str, (a, b, n): (f64, f64, usize)| -> Result<Axis> {
-            Ok(Axis {
-                name: name.into(),
-                values: linear_grid(a, b, n)?,
-            })
+            Ok(Axis::numbers(name, linear_grid(a, b, n)?))
         };
+        let axes = vec![axis("mu_bar", self.mu_bar)?, axis("k_i", self.k_i)?];
         Ok(StudySpec {
             model: "pendulum".into(),
-            parameters: Parameters::specs()
-                .iter()
-                .filter_map(|s| Some((s.name.to_string(), base.get(s.name)?)))
+            parameters: base
+                .values()
+                .into_iter()
+                .filter(|(name, _)| !axes.iter().any(|a| &a.name == name))
                 .collect(),
             initial: initial.clone(),
-            axes: vec![axis("mu_bar", self.mu_bar)?, axis("k_i", self.k_i)?],
+            axes,
             run: RunSpec {
                 t_end: self.t_end,
                 transient: self.transient,

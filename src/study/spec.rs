@@ -6,7 +6,8 @@
 use crate::error::{Error, Result};
 use crate::integrate::{Solver, Tolerances};
 use crate::models::registry::{nearest_name, short};
-use crate::models::split::model_info;
+use crate::models::split::{model_info, ModelInfo};
+use crate::models::value::ParameterValue;
 use crate::study::checkpoint::fnv1a_hex;
 #[cfg(feature = "config")]
 use crate::study::design::{geometric_grid, linear_grid};
@@ -152,21 +153,66 @@ pub enum AxisTarget {
 }
 
 /// One axis: its name and its values in order.
+///
+/// A numeric axis holds its values; an axis over a choice parameter
+/// (`compensator = ["none", "lead"]`) holds its options in `options` and
+/// their positions `0, 1, …` in `values`, the coordinates of its maps.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Axis {
-    /// A registry key, `theta0`, `omega0` or `hybrid_state[k]`.
+    /// A registry key (a number or a choice), `theta0`, `omega0` or `hybrid_state[k]`.
     pub name: String,
-    /// The values, in the order the points take them.
+    /// The values, in the order the points take them (a choice axis: `0, 1, …`).
     pub values: Vec<f64>,
+    /// A choice axis's options, in the order of `values`; empty for a numeric axis.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub options: Vec<String>,
 }
 
 impl Axis {
+    /// A numeric axis.
+    pub fn numbers(name: impl Into<String>, values: Vec<f64>) -> Axis {
+        Axis {
+            name: name.into(),
+            values,
+            options: Vec::new(),
+        }
+    }
+
+    /// An axis over a choice parameter's `options`.
+    pub fn choices(name: impl Into<String>, options: Vec<String>) -> Axis {
+        Axis {
+            name: name.into(),
+            values: (0..options.len()).map(|i| i as f64).collect(),
+            options,
+        }
+    }
+
     /// What the axis varies.
     ///
     /// # Errors
     /// [`Error::Config`] for a name that is none of them, with the nearest valid one.
     pub fn target(&self, model: &str) -> Result<AxisTarget> {
         target_of(&self.name, model)
+    }
+
+    /// The value at position `i`: an option of a choice axis, else the number.
+    pub fn value(&self, i: usize) -> ParameterValue {
+        match self.options.get(i) {
+            Some(option) => ParameterValue::Choice(option.clone()),
+            None => ParameterValue::Number(self.values[i]),
+        }
+    }
+
+    /// Value `v` of this axis as a CSV cell or a label prints it: a choice
+    /// axis's option at position `v`, else the number.
+    pub fn label(&self, v: f64) -> String {
+        let option = (v >= 0.0 && v.fract() == 0.0)
+            .then(|| self.options.get(v as usize))
+            .flatten();
+        match option {
+            Some(o) => o.clone(),
+            None => v.to_string(),
+        }
     }
 }
 
@@ -191,10 +237,10 @@ fn target_of(name: &str, model: &str) -> Result<AxisTarget> {
             });
     }
     let info = model_info(model)?;
-    if info.parameters.iter().any(|s| s.name == name) {
+    if is_parameter(info, name) {
         return Ok(AxisTarget::Parameter(name.to_string()));
     }
-    let mut names: Vec<&str> = info.parameters.iter().map(|s| s.name).collect();
+    let mut names = parameter_names(info);
     names.extend(["theta0", "omega0", "hybrid_state[0]"]);
     Err(Error::Config {
         reason: format!(
@@ -204,6 +250,90 @@ fn target_of(name: &str, model: &str) -> Result<AxisTarget> {
             names.join(", ")
         ),
     })
+}
+
+/// Every parameter name of a model: its numbers, then its choices.
+fn parameter_names(info: &ModelInfo) -> Vec<&'static str> {
+    let numbers = info.parameters.iter().map(|s| s.name);
+    numbers.chain(info.choices.iter().map(|c| c.name)).collect()
+}
+
+fn is_parameter(info: &ModelInfo, name: &str) -> bool {
+    parameter_names(info).contains(&name)
+}
+
+/// Check that `value` is of the kind parameter `name` takes: a number for a
+/// registry number, one of the options for a choice.
+fn check_kind(info: &ModelInfo, name: &str, value: &ParameterValue, place: &str) -> Result<()> {
+    if let Some(choice) = info.choices.iter().find(|c| c.name == name) {
+        return match value {
+            ParameterValue::Choice(option) => choice.index(option).map(|_| ()),
+            v => Err(Error::Config {
+                reason: format!(
+                    "{place} {name} must be a name, {}, got {}",
+                    choice.expected(),
+                    v.kind()
+                ),
+            }),
+        };
+    }
+    match value {
+        ParameterValue::Number(_) => Ok(()),
+        v => Err(Error::Config {
+            reason: format!("{place} {name} must be a number, got {}", v.kind()),
+        }),
+    }
+}
+
+/// Check that a choice parameter's axis holds options (one per value, each
+/// valid, each once) and that no other axis does.
+fn check_axis_kind(info: &ModelInfo, axis: &Axis) -> Result<()> {
+    let choice = info.choices.iter().find(|c| c.name == axis.name);
+    match choice {
+        Some(c) if axis.options.is_empty() => Err(Error::Config {
+            reason: format!(
+                "axis `{}` is a choice: give its values as names, {} (e.g. values = [\"{}\"])",
+                axis.name,
+                c.expected(),
+                c.default
+            ),
+        }),
+        None if !axis.options.is_empty() => Err(Error::Config {
+            reason: format!(
+                "axis `{}` takes numbers, got names ({})",
+                axis.name.escape_debug(),
+                axis.options.join(", ").escape_debug()
+            ),
+        }),
+        Some(c) => {
+            let positions = (0..axis.options.len()).map(|i| i as f64);
+            if axis.options.len() != axis.values.len() || !positions.eq(axis.values.iter().copied())
+            {
+                return Err(Error::Config {
+                    reason: format!(
+                        "axis `{}`: a choice axis's values are the positions 0, 1, … of its options",
+                        axis.name
+                    ),
+                });
+            }
+            for (k, option) in axis.options.iter().enumerate() {
+                c.index(option).map_err(|e| Error::Config {
+                    reason: format!("axis `{}`: {e}", axis.name),
+                })?;
+                if axis.options[..k].contains(option) {
+                    return Err(Error::Config {
+                        reason: format!(
+                            "axis `{}`: option `{}` appears twice",
+                            axis.name,
+                            option.escape_debug()
+                        ),
+                    });
+                }
+            }
+            Ok(())
+        }
+        None => Ok(()),
+    }
 }
 
 /// The per-point run.
@@ -268,8 +398,9 @@ impl RunSpec {
 pub struct StudySpec {
     /// Model name (`pendulum`, `duffing`).
     pub model: String,
-    /// Fixed parameter values, by registry name (sorted); the rest keep their defaults.
-    pub parameters: Vec<(String, f64)>,
+    /// Fixed parameter values, numbers and choices, by registry name; the
+    /// rest keep their defaults.
+    pub parameters: Vec<(String, ParameterValue)>,
     /// Initial state of both systems (axes over `theta0`, `omega0` replace its values).
     pub initial: InitialState,
     /// One or two axes; the first is the outer loop and the maps' x axis.
@@ -287,13 +418,23 @@ impl StudySpec {
         self.axes.iter().map(|a| a.values.len()).product()
     }
 
-    /// Axis values of point `index` (the last axis varies fastest).
+    /// Axis values of point `index` (the last axis varies fastest); a choice
+    /// axis gives its option's position.
     pub fn values_of(&self, index: usize) -> Vec<f64> {
+        self.axes
+            .iter()
+            .zip(self.positions_of(index))
+            .map(|(axis, i)| axis.values[i])
+            .collect()
+    }
+
+    /// Position of point `index` along each axis.
+    pub fn positions_of(&self, index: usize) -> Vec<usize> {
         let mut rest = index;
-        let mut out = vec![0.0; self.axes.len()];
+        let mut out = vec![0; self.axes.len()];
         for (k, axis) in self.axes.iter().enumerate().rev() {
             let n = axis.values.len();
-            out[k] = axis.values[rest % n];
+            out[k] = rest % n;
             rest /= n;
         }
         out
@@ -309,8 +450,15 @@ impl StudySpec {
 
     /// Stable key of everything that determines the results: FNV-1a of the
     /// resolved spec's JSON and the study format.
+    ///
+    /// A file-valued parameter enters by its content hash alone
+    /// ([`ParameterValue::keyed`]).
     pub fn key(&self) -> String {
-        let json = serde_json::to_string(&(STUDY_FORMAT, self)).unwrap_or_default();
+        let mut keyed = self.clone();
+        for (_, v) in &mut keyed.parameters {
+            *v = v.keyed();
+        }
+        let json = serde_json::to_string(&(STUDY_FORMAT, &keyed)).unwrap_or_default();
         fnv1a_hex(json.as_bytes())
     }
 
@@ -321,9 +469,9 @@ impl StudySpec {
     /// [`Error::Config`] for a structural problem, [`Error::InvalidParameter`] for a bad value.
     pub fn validate(&self) -> Result<()> {
         let info = model_info(&self.model)?;
-        for (name, _) in &self.parameters {
-            if !info.parameters.iter().any(|s| s.name == name) {
-                let names: Vec<&str> = info.parameters.iter().map(|s| s.name).collect();
+        for (name, value) in &self.parameters {
+            if !is_parameter(info, name) {
+                let names = parameter_names(info);
                 return Err(Error::Config {
                     reason: format!(
                         "unknown key `{}` in [parameters] for model {} (did you mean `{}`? valid keys: {})",
@@ -331,6 +479,15 @@ impl StudySpec {
                         self.model,
                         nearest_name(name, &names),
                         names.join(", ")
+                    ),
+                });
+            }
+            check_kind(info, name, value, "[parameters]")?;
+            if let Some(axis) = self.axes.iter().find(|a| &a.name == name) {
+                return Err(Error::Config {
+                    reason: format!(
+                        "`{}` is both a fixed value in [parameters] and an axis: give it in one place",
+                        axis.name.escape_debug()
                     ),
                 });
             }
@@ -345,6 +502,7 @@ impl StudySpec {
         }
         for (k, axis) in self.axes.iter().enumerate() {
             axis.target(&self.model)?;
+            check_axis_kind(info, axis)?;
             if self.axes[..k].iter().any(|a| a.name == axis.name) {
                 return Err(Error::Config {
                     reason: format!("axis `{}` appears twice", axis.name),
@@ -424,6 +582,7 @@ impl StudySpec {
 #[cfg(feature = "config")]
 mod parse {
     use super::*;
+    use crate::models::value::from_toml_in;
     use toml::{Table, Value};
 
     fn config(reason: String) -> Error {
@@ -492,11 +651,18 @@ mod parse {
                 ))
             }
         };
-        model_info(&model)?;
+        let info = model_info(&model)?;
         let mut parameters = Vec::new();
         if let Some(v) = top.get("parameters") {
             for (key, value) in table(v, "[parameters]")? {
-                parameters.push((key.clone(), number(value, &format!("[parameters] {key}"))?));
+                if !is_parameter(info, key) {
+                    // `validate` names the nearest key.
+                    parameters.push((key.clone(), ParameterValue::Number(f64::NAN)));
+                    continue;
+                }
+                let value = from_toml_in(info.parameters, info.choices, key, value)
+                    .map_err(|why| config(format!("[parameters] {key} {why}")))?;
+                parameters.push((key.clone(), value));
             }
         }
         let mut initial = InitialState::default();
@@ -563,6 +729,20 @@ mod parse {
                         "axis {name}: `end`, `count` and `log` go with `start`, not with `values`"
                     )));
                 }
+                if items.first().is_some_and(Value::is_str) {
+                    let options = items
+                        .iter()
+                        .map(|v| match v {
+                            Value::String(o) => Ok(o.clone()),
+                            other => Err(config(format!(
+                                "{} must be all names or all numbers, got a name and {}",
+                                what("values"),
+                                other.type_str()
+                            ))),
+                        })
+                        .collect::<Result<Vec<_>>>()?;
+                    return Ok(Axis::choices(name, options));
+                }
                 items
                     .iter()
                     .map(|v| number(v, &what("values")))
@@ -628,7 +808,7 @@ mod parse {
                 )))
             }
         };
-        Ok(Axis { name, values })
+        Ok(Axis::numbers(name, values))
     }
 
     fn run(t: &Table) -> Result<RunSpec> {

@@ -171,6 +171,29 @@ pub struct PointResult {
     pub section_full: Vec<Vec<f64>>,
 }
 
+/// `err_λ1 = |λ1 − λ̂1| / |λ1|` (Eq. 31) of a point's two systems, under the
+/// equation's premise: both chaotic (the paper compares the chaos of the
+/// two; for periodic orbits λ1 ≤ 0 measures only how fast they attract, and
+/// its relative error is no measure of reproduction). `None` otherwise, or
+/// where either system failed, as `compare` reports it.
+pub fn err_lambda1(
+    reference: &PointOutcome<PointResult>,
+    hybrid: &PointOutcome<PointResult>,
+) -> Option<f64> {
+    match (reference, hybrid) {
+        (Ok(r), Ok(h))
+            if r.classification == RegimeKind::Chaotic
+                && h.classification == RegimeKind::Chaotic =>
+        {
+            Some(crate::study::compare::relative_error(
+                r.exponents[0],
+                h.exponents[0],
+            ))
+        }
+        _ => None,
+    }
+}
+
 /// Why a point failed, by kind; the message says what happened.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
