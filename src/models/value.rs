@@ -7,7 +7,9 @@
 //! that a key derived from the values (a journal's) changes whenever any of
 //! them does.
 
-use super::registry::{short, unknown_parameter, ChoiceSpec, ParameterSet, ParameterSpec};
+use super::registry::{short, unknown_parameter, ParameterSet};
+#[cfg(feature = "config")]
+use super::registry::{ChoiceSpec, ParameterSpec};
 use crate::error::{Error, Result};
 use serde::{Deserialize, Serialize};
 

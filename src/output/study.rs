@@ -29,14 +29,14 @@ pub const ERR_LAMBDA1_LEVEL: f64 = 0.2;
 /// Failed points listed in `study.html` (all are in `study.csv`).
 const HTML_FAILURES: usize = 200;
 
-/// Colours of [`Verdict::ALL`] on the verdict map (Okabe–Ito; failed black).
-const VERDICT_COLOURS: [(u8, u8, u8); 5] = [
-    (86, 180, 233),
-    (230, 159, 0),
-    (213, 94, 0),
-    (204, 204, 204),
-    (0, 0, 0),
-];
+/// Colours of [`Verdict::ALL`] on the verdict map: every map's verdict
+/// colours, without the err_λ1 split (both chaotic in the colour of the
+/// well-reproduced chaotic points, the level line drawn on top).
+#[cfg(feature = "plot")]
+const VERDICT_COLOURS: [(u8, u8, u8); 5] = {
+    let c = crate::output::plot::VERDICT_COLOURS;
+    [c[0], c[1], c[3], c[4], c[5]]
+};
 
 /// Words of [`Verdict::ALL`] on the map legend.
 const VERDICT_NAMES: [&str; 5] = [
@@ -531,6 +531,12 @@ impl<'a> StudyWriter<'a> {
         #[cfg(feature = "plot")]
         if self.spec.axes.len() == 2 {
             let (ax, ay) = (&self.spec.axes[0], &self.spec.axes[1]);
+            let symbol = |name: &str| {
+                axis_symbol(&self.spec.model, name)
+                    .unwrap_or(name)
+                    .to_string()
+            };
+            let (sx, sy) = (symbol(&ax.name), symbol(&ay.name));
             let (x, y) = sorted_axes(&ax.values, &ay.values).ok_or_else(|| Error::Output {
                 path: self.dir.join("map_verdict.svg"),
                 reason: "the maps need increasing axis values".into(),
@@ -538,10 +544,12 @@ impl<'a> StudyWriter<'a> {
             let base = HeatMap {
                 id: String::new(),
                 title: String::new(),
-                x_label: ax.name.clone(),
-                y_label: ay.name.clone(),
+                x_label: axis_label(&self.spec.model, &ax.name),
+                y_label: axis_label(&self.spec.model, &ay.name),
                 x,
                 y,
+                x_ticks: ax.options.clone(),
+                y_ticks: ay.options.clone(),
                 cells: Cells::Categories {
                     cells: self.verdicts.iter().map(|&v| usize::from(v)).collect(),
                     names: VERDICT_NAMES.iter().map(|s| s.to_string()).collect(),
@@ -552,7 +560,7 @@ impl<'a> StudyWriter<'a> {
             };
             let verdict = HeatMap {
                 id: "map_verdict".into(),
-                title: format!("Verdict over {} × {}", ax.name, ay.name),
+                title: format!("Verdict over {sx} × {sy}"),
                 segments: level_edges(&base.x, &base.y, &self.below_level),
                 segments_label: format!("err_λ₁ = {ERR_LAMBDA1_LEVEL}"),
                 ..base.clone()
@@ -561,7 +569,7 @@ impl<'a> StudyWriter<'a> {
             for (m, values) in self.maps.iter().zip(std::mem::take(&mut self.values)) {
                 maps.push(HeatMap {
                     id: m.id.into(),
-                    title: format!("{} over {} × {}", m.label, ax.name, ay.name),
+                    title: format!("{} over {sx} × {sy}", m.label),
                     cells: Cells::Values {
                         values,
                         label: m.label.into(),
@@ -723,6 +731,23 @@ impl<'a> StudyWriter<'a> {
 
 /// The axes as map coordinates: increasing values (reversed lists are
 /// refused rather than silently reordered).
+/// The paper's symbol of a map axis (`μ̄`), if the registry gives it one
+/// other than its key (choices and initial-state axes have none).
+#[cfg(feature = "plot")]
+fn axis_symbol(model: &str, name: &str) -> Option<&'static str> {
+    crate::models::model_info(model)
+        .ok()
+        .and_then(|info| info.parameters.iter().find(|p| p.name == name))
+        .filter(|p| p.symbol != p.name)
+        .map(|p| p.symbol)
+}
+
+/// A map axis's label: the symbol and the key typed (`μ̄ (mu_bar)`), or the key.
+#[cfg(feature = "plot")]
+fn axis_label(model: &str, name: &str) -> String {
+    axis_symbol(model, name).map_or_else(|| name.to_string(), |s| format!("{s} ({name})"))
+}
+
 fn sorted_axes(x: &[f64], y: &[f64]) -> Option<(Vec<f64>, Vec<f64>)> {
     let inc = |v: &[f64]| v.windows(2).all(|w| w[1] > w[0]);
     (inc(x) && inc(y)).then(|| (x.to_vec(), y.to_vec()))

@@ -578,6 +578,7 @@ fn basin_figure(b: &BasinMap<crate::models::Parameters>, caption: &str) -> Figur
         ny: b.settings.n_omega,
         cells: labels.iter().map(|&k| Some(k)).collect(),
         categories: b.categories.clone(),
+        colours: Vec::new(),
     };
     FigureEntry {
         figure: Figure::new(

@@ -51,6 +51,7 @@ pub(super) fn verdict_figure(v: &ShowcaseVerdict, caption: &str) -> FigureEntry 
         ny,
         cells,
         categories: VERDICT_CATEGORIES.iter().map(|s| s.to_string()).collect(),
+        colours: crate::output::plot::VERDICT_COLOURS.to_vec(),
     };
     let total = v.points.len().max(1) as f64;
     let shares: Vec<String> = VERDICT_CATEGORIES
@@ -114,6 +115,7 @@ pub(super) fn rotation_basin_figure(b: &BasinMap<Parameters>, caption: &str) -> 
         ny,
         cells,
         categories: ROTATION_CATEGORIES.iter().map(|s| s.to_string()).collect(),
+        colours: Vec::new(),
     };
     FigureEntry {
         figure: Figure::single(

@@ -6,6 +6,7 @@
 pub use super::cell_edges;
 use super::render::{ensure_fonts, raster_text};
 use crate::error::{Error, Result};
+use plotters::coord::types::RangedCoordf64;
 use plotters::coord::Shift;
 use plotters::element::PathElement;
 use plotters::prelude::*;
@@ -82,6 +83,11 @@ pub struct HeatMap {
     pub x: Vec<f64>,
     /// Cell centres along y.
     pub y: Vec<f64>,
+    /// Tick labels of the x cells, one per centre (a choice axis's options);
+    /// empty: the centres' values.
+    pub x_ticks: Vec<String>,
+    /// Tick labels of the y cells, as `x_ticks`.
+    pub y_ticks: Vec<String>,
     /// The cells.
     pub cells: Cells,
     /// Segments drawn on top, and their legend entry.
@@ -164,6 +170,73 @@ fn tick(v: f64) -> String {
     }
 }
 
+/// A colour-bar tick at `v` on a bar spanning `span`: a value within
+/// rounding of zero (`-2.78e-17` from `lo + k·step`) is the zero it stands for.
+fn snapped(v: f64, span: f64) -> f64 {
+    if v.abs() <= 1e-9 * span.abs() {
+        0.0
+    } else {
+        v
+    }
+}
+
+/// Most ticks an axis of a heat map labels.
+const MAX_AXIS_TICKS: usize = 12;
+
+/// The ticks of one heat-map axis: at cell centres, every one when few, else
+/// every k-th from the first so that at most [`MAX_AXIS_TICKS`] show; each
+/// labelled by its entry in `labels` or, without labels, by the centre's
+/// value in shortest round-trip form.
+fn axis_ticks(centres: &[f64], labels: &[String]) -> Vec<(f64, String)> {
+    let every = centres.len().div_ceil(MAX_AXIS_TICKS).max(1);
+    centres
+        .iter()
+        .enumerate()
+        .step_by(every)
+        .map(|(i, &c)| (c, labels.get(i).cloned().unwrap_or_else(|| c.to_string())))
+        .collect()
+}
+
+/// A linear axis whose ticks are given points (the cell centres), drawn as
+/// `RangedCoordf64` draws: plotters' own `WithKeyPoints` over it loses the
+/// tick formatter the mesh needs.
+struct CentreTicks {
+    inner: RangedCoordf64,
+    ticks: Vec<f64>,
+}
+
+impl CentreTicks {
+    fn new(range: std::ops::Range<f64>, ticks: &[(f64, String)]) -> Self {
+        CentreTicks {
+            inner: range.into(),
+            ticks: ticks.iter().map(|t| t.0).collect(),
+        }
+    }
+}
+
+impl Ranged for CentreTicks {
+    type FormatOption = plotters::coord::ranged1d::DefaultFormatting;
+    type ValueType = f64;
+    fn map(&self, value: &f64, limit: (i32, i32)) -> i32 {
+        self.inner.map(value, limit)
+    }
+    fn key_points<Hint: plotters::coord::ranged1d::KeyPointHint>(&self, _hint: Hint) -> Vec<f64> {
+        self.ticks.clone()
+    }
+    fn range(&self) -> std::ops::Range<f64> {
+        self.inner.range()
+    }
+}
+
+/// The label of the tick nearest `v`.
+fn tick_label(ticks: &[(f64, String)], v: f64) -> String {
+    ticks
+        .iter()
+        .min_by(|a, b| (a.0 - v).abs().total_cmp(&(b.0 - v).abs()))
+        .map(|t| t.1.clone())
+        .unwrap_or_default()
+}
+
 fn draw<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     map: &HeatMap,
@@ -181,17 +254,26 @@ fn draw<DB: DrawingBackend>(
     let ye = cell_edges(&map.y);
     let (x0, x1) = (xe[0], xe[xe.len() - 1]);
     let (y0, y1) = (ye[0], ye[ye.len() - 1]);
+    // Ticks at cell centres only: the grid's values, never a value between
+    // or beyond them (a negative gain where none was run).
+    let (xt, yt) = (
+        axis_ticks(&map.x, &map.x_ticks),
+        axis_ticks(&map.y, &map.y_ticks),
+    );
     let mut chart = ChartBuilder::on(&plot)
         .margin(20)
         .x_label_area_size(70)
         .y_label_area_size(90)
-        .build_cartesian_2d(x0..x1, y0..y1)
+        .build_cartesian_2d(CentreTicks::new(x0..x1, &xt), CentreTicks::new(y0..y1, &yt))
         .map_err(err)?;
+    let (x_label_of, y_label_of) = (|v: &f64| tick_label(&xt, *v), |v: &f64| tick_label(&yt, *v));
     chart
         .configure_mesh()
         .disable_mesh()
         .x_desc(map.x_label.as_str())
         .y_desc(map.y_label.as_str())
+        .x_label_formatter(&x_label_of)
+        .y_label_formatter(&y_label_of)
         .label_style(font(19))
         .axis_desc_style(font(24))
         .draw()
@@ -249,7 +331,14 @@ fn draw<DB: DrawingBackend>(
                 .caption(label.as_str(), font(20))
                 .build_cartesian_2d(0.0..1.0, lo..hi)
                 .map_err(err)?;
-            let fmt = |v: &f64| if *log { tick(10f64.powf(*v)) } else { tick(*v) };
+            let span = hi - lo;
+            let fmt = |v: &f64| {
+                if *log {
+                    tick(10f64.powf(*v))
+                } else {
+                    tick(snapped(*v, span))
+                }
+            };
             bar.configure_mesh()
                 .disable_mesh()
                 .disable_x_axis()
@@ -415,6 +504,8 @@ mod tests {
             y_label: "k_i".into(),
             x: vec![0.5, 1.0, 1.5],
             y: vec![1.0, 3.0],
+            x_ticks: Vec::new(),
+            y_ticks: Vec::new(),
             cells: Cells::Values {
                 values: vec![0.01, 0.1, f64::NAN, 1.0, 0.5, 0.2],
                 label: "err_λ₁".into(),
@@ -440,5 +531,73 @@ mod tests {
             ..map
         };
         assert!(heatmap_svg(&bad).is_err());
+    }
+
+    /// The text of every `<text>` element of an SVG, trimmed.
+    fn svg_texts(svg: &str) -> Vec<String> {
+        svg.split("<text")
+            .skip(1)
+            .filter_map(|t| {
+                let body = &t[t.find('>')? + 1..];
+                Some(body[..body.find("</text>")?].trim().to_string())
+            })
+            .collect()
+    }
+
+    #[test]
+    fn axes_tick_the_grid_values_and_choice_names_only() {
+        // Two values a decade apart: ticks at exactly 1 and 10, nothing
+        // between or beyond (no −2, no 14).
+        let map = HeatMap {
+            id: "m".into(),
+            title: "t".into(),
+            x_label: "μ̄".into(),
+            y_label: "Ki".into(),
+            x: vec![0.5, 1.0],
+            y: vec![1.0, 10.0],
+            x_ticks: Vec::new(),
+            y_ticks: Vec::new(),
+            cells: Cells::Values {
+                values: vec![-1.0, 0.0, 0.5, 1.0],
+                label: "λ₁".into(),
+                log: false,
+            },
+            segments: Vec::new(),
+            segments_label: String::new(),
+        };
+        let texts = svg_texts(&heatmap_svg(&map).unwrap());
+        for t in ["0.5", "1", "10"] {
+            assert!(texts.iter().any(|x| x == t), "{t} in {texts:?}");
+        }
+        for t in ["-2", "14", "5"] {
+            assert!(!texts.iter().any(|x| x == t), "{t} in {texts:?}");
+        }
+        // A choice axis shows its options.
+        let named = HeatMap {
+            x_ticks: vec!["none".into(), "lead".into()],
+            ..map.clone()
+        };
+        let texts = svg_texts(&heatmap_svg(&named).unwrap());
+        assert!(
+            texts.contains(&"none".into()) && texts.contains(&"lead".into()),
+            "{texts:?}"
+        );
+        // The colour bar prints 0, not the rounding residue of lo + k·step.
+        assert!(
+            !texts
+                .iter()
+                .any(|x| x.contains("e-17") || x.contains("e-16")),
+            "{texts:?}"
+        );
+        assert_eq!(snapped(-2.7755575615628914e-17, 2.0), 0.0);
+        assert_eq!(snapped(0.25, 2.0), 0.25);
+        // Many values: at most MAX_AXIS_TICKS ticks, each a grid value.
+        let centres: Vec<f64> = (0..61).map(|i| 0.5 + 0.05 * i as f64).collect();
+        let ticks = axis_ticks(&centres, &[]);
+        assert!(
+            ticks.len() <= MAX_AXIS_TICKS && ticks.len() >= 6,
+            "{ticks:?}"
+        );
+        assert!(ticks.iter().all(|t| centres.contains(&t.0)));
     }
 }

@@ -77,6 +77,21 @@ pub const PALETTE: [(u8, u8, u8); 8] = [
     (240, 228, 66),  // yellow
 ];
 
+/// The colours of a hybrid test's verdict, the same in every map (the
+/// report's verdict map and a study's `map_verdict`), from the Okabe–Ito
+/// colour-blind-safe set: both periodic (blue), both chaotic with
+/// err_λ1 < 0.2 (bluish green), both chaotic with err_λ1 ≥ 0.2 (orange),
+/// mismatch (vermillion), undetermined (grey), failed (black). A map that
+/// does not split the chaotic points draws them in the first chaotic colour.
+pub const VERDICT_COLOURS: [(u8, u8, u8); 6] = [
+    (0, 114, 178),
+    (0, 158, 115),
+    (230, 159, 0),
+    (213, 94, 0),
+    (204, 204, 204),
+    (0, 0, 0),
+];
+
 /// How a series is drawn.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub enum Style {
@@ -145,7 +160,8 @@ impl Series {
 /// Cell `(i, j)` (column `i` along x, row `j` along y, both from the lower
 /// left) is `cells[j * nx + i]` and covers
 /// `[x0 + i·Δx, x0 + (i+1)·Δx] × [y0 + j·Δy, y0 + (j+1)·Δy]`.
-/// Category `k` is drawn in palette colour `k`; `None` cells in light grey.
+/// Category `k` is drawn in `colours[k]` (palette colour `k` without
+/// colours); `None` cells in light grey.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct CategoryGrid {
     /// `(x0, x1)`: the x extent of the whole grid.
@@ -160,6 +176,9 @@ pub struct CategoryGrid {
     pub cells: Vec<Option<usize>>,
     /// Category names, shown in the legend.
     pub categories: Vec<String>,
+    /// Category colours, one per category; empty: [`PALETTE`] in order.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub colours: Vec<(u8, u8, u8)>,
 }
 
 impl CategoryGrid {

@@ -141,6 +141,13 @@ pub(super) fn ensure_fonts() -> std::result::Result<(), String> {
         .clone()
 }
 
+/// Category `k`'s colour: the grid's own, else the palette's.
+fn grid_colour(grid: &CategoryGrid, k: usize) -> RGBColor {
+    grid.colours
+        .get(k)
+        .map_or_else(|| colour(k), |&(r, g, b)| RGBColor(r, g, b))
+}
+
 fn colour(index: usize) -> RGBColor {
     let (r, g, b) = PALETTE[index % PALETTE.len()];
     RGBColor(r, g, b)
@@ -521,7 +528,7 @@ fn draw_grid<DB: DrawingBackend>(
             grid.categories
                 .iter()
                 .enumerate()
-                .map(|(k, name)| (name.as_str(), colour(k))),
+                .map(|(k, name)| (name.as_str(), grid_colour(grid, k))),
         );
     }
     let (w, _) = area.dim_in_pixel();
@@ -564,7 +571,7 @@ fn draw_grid<DB: DrawingBackend>(
             .map_err(err)?;
     }
     for k in 0..grid.categories.len() {
-        let c = colour(k);
+        let c = grid_colour(grid, k);
         chart
             .draw_series(cells_of(Some(k)).map(|(i, j)| Rectangle::new(rect(i, j), c.filled())))
             .map_err(err)?;

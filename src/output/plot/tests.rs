@@ -95,6 +95,7 @@ pub(crate) fn grid_figure() -> Figure {
         ny,
         cells,
         categories: vec!["rotating +".into(), "rotating −".into(), "chaotic".into()],
+        colours: Vec::new(),
     };
     Figure::single(
         "basin",
