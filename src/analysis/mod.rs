@@ -8,6 +8,7 @@ pub mod frequency;
 pub mod lyapunov;
 pub mod norms;
 pub mod poincare;
+pub mod proportion;
 pub mod tracking;
 
 pub use angle::{angle_difference, wrap_angle};
@@ -37,4 +38,5 @@ pub use poincare::{
     hyperplane_section, stroboscopic_section, stroboscopic_section_interruptible, Hyperplane,
     HyperplaneSection, SectionSettings, StroboscopicSection,
 };
+pub use proportion::{wilson_interval, WILSON_Z_95};
 pub use tracking::{tracking_indicators, TrackingIndicators};
