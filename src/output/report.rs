@@ -40,29 +40,60 @@ pub const HTML_FILE: &str = "report.html";
 pub const MARKDOWN_FILE: &str = "report.md";
 
 /// Outcome of checking one of the paper's claims.
+///
+/// A claim that is a fraction of n points is judged by the fraction's 95 %
+/// Wilson interval against the paper's band (see
+/// [`crate::analysis::wilson_interval`]): inside it, *reproduced*; overlapping
+/// it, *consistent*; disjoint from it, *differs*. Other claims are
+/// *reproduced* or *differ* by the test their reason states.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
 pub enum Verdict {
-    /// Our result agrees with the paper within the stated uncertainty.
+    /// Our result agrees with the paper within the stated uncertainty; for a
+    /// fraction, its 95 % interval lies inside the paper's band.
     Reproduced,
-    /// Our result differs; the reason says why and by how much.
+    /// A fraction whose 95 % interval overlaps the paper's band without lying
+    /// inside it: our points neither confirm nor refute the claim.
+    Consistent,
+    /// Our result differs; the reason says why and by how much. For a
+    /// fraction, its 95 % interval and the paper's band are disjoint.
     Differs,
     /// Not checked (not computed, or not checkable); the reason says why.
     NotChecked,
 }
 
 impl Verdict {
+    /// Every verdict, in the order of the reports' counts and legend.
+    pub const ALL: [Verdict; 4] = [
+        Verdict::Reproduced,
+        Verdict::Consistent,
+        Verdict::Differs,
+        Verdict::NotChecked,
+    ];
+
     /// The verdict in words, as shown in the reports.
     pub fn as_str(self) -> &'static str {
         match self {
             Verdict::Reproduced => "reproduced",
+            Verdict::Consistent => "consistent",
             Verdict::Differs => "differs",
             Verdict::NotChecked => "not checked",
+        }
+    }
+
+    /// What the verdict means, as the reports' legend explains it.
+    pub fn meaning(self) -> &'static str {
+        match self {
+            Verdict::Reproduced => "our result agrees with the paper's; for a fraction of n points, its 95 % Wilson interval lies inside the paper's band",
+            Verdict::Consistent => "for a fraction of n points: its 95 % Wilson interval overlaps the paper's band without lying inside it, so our points neither confirm nor refute the claim",
+            Verdict::Differs => "our result disagrees with the paper's; for a fraction of n points, its 95 % Wilson interval and the paper's band are disjoint",
+            Verdict::NotChecked => "not computed or not checkable; the reason says why",
         }
     }
 
     fn css_class(self) -> &'static str {
         match self {
             Verdict::Reproduced => "v-ok",
+            Verdict::Consistent => "v-mid",
             Verdict::Differs => "v-diff",
             Verdict::NotChecked => "v-none",
         }
@@ -155,6 +186,9 @@ pub struct Report {
     pub sections: Vec<ReportSection>,
     /// The paper's claims and our verdicts.
     pub claims: Vec<Claim>,
+    /// How the claims were judged, shown below the verdict legend (may be empty).
+    #[serde(default)]
+    pub claims_note: String,
     /// Settings used, as name–value pairs (parameters, tolerances, horizons,
     /// initial states, version).
     pub settings: Vec<(String, String)>,
@@ -170,6 +204,7 @@ impl Report {
             summary: String::new(),
             sections: Vec::new(),
             claims: Vec::new(),
+            claims_note: String::new(),
             settings: Vec::new(),
             numbers: Vec::new(),
         }
@@ -303,8 +338,9 @@ fn anchor(figure_id: &str) -> String {
 fn verdict_counts(claims: &[Claim]) -> String {
     let n = |v| claims.iter().filter(|c| c.verdict == v).count();
     format!(
-        "{} reproduced, {} differ, {} not checked",
+        "{} reproduced, {} consistent, {} differ, {} not checked",
         n(Verdict::Reproduced),
+        n(Verdict::Consistent),
         n(Verdict::Differs),
         n(Verdict::NotChecked)
     )
@@ -365,7 +401,9 @@ th, td { border: 1px solid var(--rule); padding: .4rem .6rem; text-align: left; 
 th { background: var(--bg-alt); }
 tbody tr:nth-child(even) td { background: #fbfbfc; }
 td.verdict { font-weight: bold; white-space: nowrap; }
+.legend span.verdict { font-weight: bold; padding: 0 .3rem; border-radius: 3px; }
 .v-ok { background: #d4efe4 !important; color: #00563e; }
+.v-mid { background: #fdf1c7 !important; color: #6b5000; }
 .v-diff { background: #fbe0cf !important; color: #8f3700; }
 .v-none { background: #e9e9ec !important; color: #4a4a50; }
 figure { margin: 1rem 0; }
@@ -434,6 +472,18 @@ fn html_string(report: &Report, dir: &Path) -> std::result::Result<String, Strin
             );
         }
         h.push_str("</tbody>\n</table>\n");
+        h.push_str("<p><span class=\"label\">Verdicts.</span></p>\n<ul class=\"legend\">\n");
+        for v in Verdict::ALL {
+            let _ = writeln!(
+                h,
+                "<li><span class=\"verdict {}\">{}</span>: {}.</li>",
+                v.css_class(),
+                v.as_str(),
+                e(v.meaning())
+            );
+        }
+        h.push_str("</ul>\n");
+        h.push_str(&html_paragraphs(&report.claims_note, "notes"));
     }
     h.push_str("</section>\n");
 
@@ -618,7 +668,12 @@ fn markdown_string(report: &Report, dir: &Path) -> std::result::Result<String, S
                 md_cell(&c.reason)
             );
         }
+        m.push_str("\n**Verdicts.**\n\n");
+        for v in Verdict::ALL {
+            let _ = writeln!(m, "- **{}**: {}.", v.as_str(), md_escape(v.meaning()));
+        }
         m.push('\n');
+        m.push_str(&md_paragraphs(&report.claims_note));
     }
 
     m.push_str("<a id=\"numbers\"></a>\n\n## Numbers\n\n");
@@ -739,6 +794,13 @@ mod tests {
                 reason: "fit region | horizon".into(),
             },
             Claim {
+                claim: "Fig. 15: about half".into(),
+                paper: "≈ 50 %, band [35 %, 65 %]".into(),
+                ours: "62 % of 63 (95 % Wilson [49 %, 73 %])".into(),
+                verdict: Verdict::Consistent,
+                reason: String::new(),
+            },
+            Claim {
                 claim: "Fig 20".into(),
                 paper: "three levels".into(),
                 ours: "—".into(),
@@ -752,6 +814,7 @@ mod tests {
             ours: "−2366.2037".into(),
             note: "trace".into(),
         }];
+        r.claims_note = "Bands: “about x” is x ± 15 points.".into();
         r.settings = vec![("rtol".into(), "1e-7".into())];
         r
     }
@@ -783,10 +846,66 @@ mod tests {
         assert!(!html.contains("http://") && !html.contains("https://"));
         assert!(!html.contains("<script>"));
         assert!(html.contains("&lt;script&gt;") && html.contains("&lt;reproduction&gt; &amp;"));
-        for class in ["v-ok", "v-diff", "v-none"] {
-            assert!(html.contains(&format!("verdict {class}")));
+        for class in ["v-ok", "v-mid", "v-diff", "v-none"] {
+            assert!(html.contains(&format!("<td class=\"verdict {class}\">")));
         }
-        assert!(html.contains("1 reproduced, 1 differ, 1 not checked"));
+        assert!(html.contains("1 reproduced, 1 consistent, 1 differ, 1 not checked"));
+    }
+
+    /// Each claim's verdict is shown in its row, and the legend under the table
+    /// says what each of the verdicts means, in both reports.
+    #[test]
+    fn reports_show_and_explain_the_consistent_verdict() {
+        let dir = tempfile::tempdir().unwrap();
+        let report = sample_report(dir.path());
+        let html = std::fs::read_to_string(write_html(&report, dir.path()).unwrap()).unwrap();
+        let md = std::fs::read_to_string(write_markdown(&report, dir.path()).unwrap()).unwrap();
+        assert!(html.contains(
+            "<td>62 % of 63 (95 % Wilson [49 %, 73 %])</td><td class=\"verdict v-mid\">consistent</td>"
+        ));
+        assert!(md.contains("| 62 % of 63 (95 % Wilson \\[49 %, 73 %\\]) | **consistent** |"));
+        for v in Verdict::ALL {
+            assert!(html.contains(&format!(
+                "<li><span class=\"verdict {}\">{}</span>: {}.</li>",
+                v.css_class(),
+                v.as_str(),
+                html_escape(v.meaning())
+            )));
+            assert!(md.contains(&format!(
+                "- **{}**: {}.",
+                v.as_str(),
+                md_escape(v.meaning())
+            )));
+        }
+        for (v, words) in [
+            (Verdict::Reproduced, "inside the paper's band"),
+            (Verdict::Consistent, "overlaps the paper's band"),
+            (Verdict::Differs, "are disjoint"),
+        ] {
+            assert!(v.meaning().contains(words), "{v:?}");
+        }
+        assert!(html.contains("Bands: “about x” is x ± 15 points."));
+        assert!(md.contains("Bands: “about x” is x ± 15 points."));
+        assert!(md.contains("1 reproduced, 1 consistent, 1 differ, 1 not checked"));
+    }
+
+    #[test]
+    fn verdicts_serialize_by_name() {
+        let names: Vec<String> = Verdict::ALL
+            .iter()
+            .map(|v| serde_json::to_string(v).unwrap())
+            .collect();
+        assert_eq!(
+            names,
+            [
+                "\"Reproduced\"",
+                "\"Consistent\"",
+                "\"Differs\"",
+                "\"NotChecked\""
+            ]
+        );
+        let back: Verdict = serde_json::from_str("\"Consistent\"").unwrap();
+        assert_eq!(back, Verdict::Consistent);
     }
 
     #[test]
