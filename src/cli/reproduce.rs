@@ -6,7 +6,7 @@ use anyhow::{Context, Result};
 use clap::Args;
 use hybridsim::integrate::Solver;
 use hybridsim::output::figures::{
-    claims, error_fractions, figure_id, figure_ids, figures, numbers, plan,
+    claims, error_fractions, figure_id, figure_ids, figures, numbers, plan, BAND_RULES,
 };
 use hybridsim::output::plot::write_all;
 use hybridsim::output::report::{write_html, write_markdown, Report, ReportSection};
@@ -224,6 +224,7 @@ fn run_locked(
     let figures_time = figures_start.elapsed().as_secs_f64();
     report.numbers = numbers(&rep);
     report.claims = claims(&rep, &fractions);
+    report.claims_note = BAND_RULES.into();
     let s = &rep.settings;
     report.settings = vec![
         ("version".into(), env!("CARGO_PKG_VERSION").into()),

@@ -1,6 +1,9 @@
 //! The paper's published numbers beside ours, and its claims with verdicts
 //! from our data (the report's tables).
 
+use super::bands::{
+    both, FIG06_SAME_TYPE, FIG15_LAMBDA1, FIG16_DL_02, FIG16_DL_04, FIG17_NU, FIG19_FALLS,
+};
 use super::draw::{e2_levels, error_figure, find_traj, fmt, theta0_label};
 use super::{Measure, CASES, KI_CLASSIFIED, KI_STUDY, MU_1_114};
 use crate::analysis::RegimeKind;
@@ -159,55 +162,67 @@ pub fn claims(rep: &Reproduction, frac: &ErrorFractions) -> Vec<Claim> {
     if !rep.sweep_ki3.is_empty() {
         let n = rep.sweep_ki3.len();
         let same = rep.sweep_ki3.iter().filter(|r| matches!((&r.reference, &r.hybrid), (Ok(a), Ok(b)) if a.classification == b.classification)).count();
-        let f = same as f64 / n.max(1) as f64;
+        // "For the most part ... the same type" is a fraction judged by its
+        // band; "a few instances when one system is periodic and the other is
+        // chaotic" asks that mismatches exist at all, a count.
+        let most = FIG06_SAME_TYPE.band.judge(same, n);
+        let few = if same < n {
+            Verdict::Reproduced
+        } else {
+            Verdict::Differs
+        };
         out.push(Claim {
             claim: "Fig. 6: reference and hybrid have the same type for most μ̄, with a few mismatches".into(),
-            paper: "same type for most μ̄".into(),
-            ours: format!("same type at {same} of {n} μ̄ ({:.0} %)", 100.0 * f),
-            verdict: if f > 0.6 && same < n { Verdict::Reproduced } else { Verdict::Differs },
+            paper: format!("same type for {}; a few mismatches (at least one)", FIG06_SAME_TYPE.paper()),
+            ours: format!(
+                "same type at {same} of {n} μ̄ ({}, {}); mismatches at {} μ̄",
+                most.percent(),
+                most.interval(),
+                n - same
+            ),
+            verdict: both(most.verdict, few),
             reason: "classification from the section of each point's run (periodic if it repeats, chaotic if λ1 > 3σ)".into(),
         });
-        let pct = |k: usize, n: usize| 100.0 * k as f64 / n.max(1) as f64;
+        let lambda1 = FIG15_LAMBDA1.band.judge(frac.below_02[0], frac.count[0]);
         out.push(Claim {
             claim: "Fig. 15: about half of err_λ1 < 0.2 where both chaotic".into(),
-            paper: "≈ 50 %".into(),
-            ours: format!(
-                "{:.0} % of {}",
-                pct(frac.below_02[0], frac.count[0]),
-                frac.count[0]
-            ),
-            verdict: if (30.0..=70.0).contains(&pct(frac.below_02[0], frac.count[0])) {
-                Verdict::Reproduced
-            } else {
-                Verdict::Differs
-            },
+            paper: FIG15_LAMBDA1.paper(),
+            ours: lambda1.describe(),
+            verdict: lambda1.verdict,
             reason:
                 "λ1 per point from a run to the sweep horizon; its standard error enters err_λ1"
                     .into(),
         });
+        let dl_04 = FIG16_DL_04.band.judge(frac.dl_below_04, frac.count[1]);
+        let dl_02 = FIG16_DL_02.band.judge(frac.below_02[1], frac.count[1]);
         out.push(Claim {
             claim: "Fig. 16: all err_dL < 0.4 and more than 90 % < 0.2".into(),
-            paper: "100 % < 0.4, > 90 % < 0.2".into(),
+            paper: format!(
+                "< 0.4: {}; < 0.2: {}",
+                FIG16_DL_04.paper(),
+                FIG16_DL_02.paper()
+            ),
             ours: format!(
-                "{:.0} % < 0.4, {:.0} % < 0.2 (of {})",
-                pct(frac.dl_below_04, frac.count[1]),
-                pct(frac.below_02[1], frac.count[1]),
+                "< 0.4: {} ({}); < 0.2: {} ({}) (of {})",
+                dl_04.percent(),
+                dl_04.interval(),
+                dl_02.percent(),
+                dl_02.interval(),
                 frac.count[1]
             ),
-            verdict: if frac.dl_below_04 == frac.count[1]
-                && pct(frac.below_02[1], frac.count[1]) > 90.0
-            {
-                Verdict::Reproduced
-            } else {
-                Verdict::Differs
-            },
-            reason: String::new(),
+            verdict: both(dl_04.verdict, dl_02.verdict),
+            reason: format!(
+                "both parts must hold: < 0.4 {}, < 0.2 {}",
+                dl_04.verdict.as_str(),
+                dl_02.verdict.as_str()
+            ),
         });
+        let nu = FIG17_NU.band.judge(frac.below_02[2], frac.count[2]);
         out.push(Claim {
             claim: "Fig. 17: about two thirds of err_ν < 0.2".into(),
-            paper: "≈ 67 %".into(),
-            ours: format!("{:.0} % of {}", pct(frac.below_02[2], frac.count[2]), frac.count[2]),
-            verdict: if (50.0..=85.0).contains(&pct(frac.below_02[2], frac.count[2])) { Verdict::Reproduced } else { Verdict::Differs },
+            paper: FIG17_NU.paper(),
+            ours: nu.describe(),
+            verdict: nu.verdict,
             reason: "ν from sections to τ = 10⁴ (or the run's section horizon) with an automatic scaling region".into(),
         });
     }
@@ -276,19 +291,25 @@ pub fn claims(rep: &Reproduction, frac: &ErrorFractions) -> Vec<Claim> {
             }
             let falls = rows.windows(2).filter(|w| w[1].1 < w[0].1).count();
             let total = rows.len() - 1;
+            // A falling curve: more of its steps fall than rise (the band), and
+            // it ends below where it starts (a comparison of two values).
+            let steps = FIG19_FALLS.band.judge(falls, total);
+            let lower = if rows[rows.len() - 1].1 < rows[0].1 {
+                Verdict::Reproduced
+            } else {
+                Verdict::Differs
+            };
             out.push(Claim {
                 claim: format!("Fig. 19: E2h(1000) falls as Ki rises (μ̄ = {mu})"),
-                paper: "decreasing".into(),
+                paper: format!("decreasing: {}; last below first", FIG19_FALLS.paper()),
                 ours: format!(
-                    "{falls} of {total} steps decrease; E2h {:.4} → {:.4}",
+                    "{falls} of {total} steps decrease ({}, {}); E2h {:.4} → {:.4}",
+                    steps.percent(),
+                    steps.interval(),
                     rows[0].1,
                     rows[rows.len() - 1].1
                 ),
-                verdict: if rows[rows.len() - 1].1 < rows[0].1 && falls * 10 >= total * 7 {
-                    Verdict::Reproduced
-                } else {
-                    Verdict::Differs
-                },
+                verdict: both(steps.verdict, lower),
                 reason: String::new(),
             });
         }

@@ -18,11 +18,16 @@ use crate::output::plot::Figure;
 use crate::study::reproduce::{Case, Plan, Reproduction, Start};
 use std::collections::BTreeSet;
 
+mod bands;
 mod claims;
 mod delay;
 mod draw;
 mod showcase;
 
+pub use bands::{
+    both, Band, Fraction, PaperBand, ABOUT_HALF_WIDTH, BAND_RULES, FIG06_SAME_TYPE, FIG15_LAMBDA1,
+    FIG16_DL_02, FIG16_DL_04, FIG17_NU, FIG19_FALLS, PAPER_BANDS,
+};
 pub use claims::{claims, error_fractions, numbers, ErrorFractions};
 
 /// A figure with the paper's caption and our notes.
