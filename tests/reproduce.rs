@@ -218,6 +218,148 @@ fn comparisons_quote_chaos_errors_only_where_both_are_chaotic() {
     }
 }
 
+/// The numbers inside every `[a %, b %]` after `key` in `s`, in order.
+fn percent_pairs(s: &str, key: &str) -> Vec<[f64; 2]> {
+    s.match_indices(key)
+        .map(|(i, _)| {
+            let rest = &s[i + key.len()..];
+            let inner = rest.split(']').next().unwrap();
+            let (a, b) = inner.split_once(", ").unwrap();
+            let num = |t: &str| t.trim_end_matches(" %").parse::<f64>().unwrap();
+            [num(a), num(b)]
+        })
+        .collect()
+}
+
+/// The 95 % Wilson interval of k of n as the roots of the score test's
+/// quadratic, (n + z²) p² − (2k + z²) p + k²/n = 0 (Wilson 1927).
+fn wilson_roots(k: f64, n: f64) -> [f64; 2] {
+    let z2 = 1.959963984540054_f64.powi(2);
+    let (a, b, c) = (n + z2, -(2.0 * k + z2), k * k / n);
+    let d = (b * b - 4.0 * a * c).max(0.0).sqrt();
+    [(-b - d) / (2.0 * a), (-b + d) / (2.0 * a)]
+}
+
+/// A fraction claim quotes its 95 % Wilson interval beside the paper's band,
+/// and its verdict is what the three-state rule gives for those numbers:
+/// reproduced if the interval lies inside the band, consistent if they
+/// overlap, differs if they are disjoint (both parts of Fig. 16 must hold).
+/// The report renders every verdict of results.json, with the legend.
+#[test]
+fn fraction_claims_are_judged_by_their_wilson_interval_against_the_band() {
+    let out = output_dir();
+    let results: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("results.json")).unwrap()).unwrap();
+    let claims = results["claims"].as_array().unwrap();
+    let rank = |v: &str| {
+        ["Differs", "NotChecked", "Consistent", "Reproduced"]
+            .iter()
+            .position(|x| *x == v)
+            .unwrap()
+    };
+    let mut determined = 0;
+    for prefix in ["Fig. 6:", "Fig. 15:", "Fig. 16:", "Fig. 17:", "Fig. 19:"] {
+        let found: Vec<&serde_json::Value> = claims
+            .iter()
+            .filter(|c| c["claim"].as_str().unwrap().starts_with(prefix))
+            .collect();
+        assert!(!found.is_empty(), "{prefix} missing");
+        for c in found {
+            let (paper, ours) = (c["paper"].as_str().unwrap(), c["ours"].as_str().unwrap());
+            let verdict = c["verdict"].as_str().unwrap();
+            let intervals = percent_pairs(ours, "95 % Wilson [");
+            let bands = percent_pairs(paper, "band [");
+            assert!(
+                !intervals.is_empty() && intervals.len() == bands.len(),
+                "{c}"
+            );
+            // The printed interval is rounded outward to whole percent, so it
+            // decides a part only where rounding cannot change the state.
+            let mut worst = Some(3);
+            for ([a, b], [lo, hi]) in intervals.iter().zip(&bands) {
+                assert!(0.0 <= *a && a <= b && *b <= 100.0, "{c}");
+                let state = if lo <= a && b <= hi {
+                    Some(3)
+                } else if *b < *lo || *hi < *a {
+                    Some(0)
+                } else if (*a < lo - 1.0 || *b > hi + 1.0) && a + 1.0 < *hi && *lo < b - 1.0 {
+                    Some(2)
+                } else {
+                    None
+                };
+                worst = match (worst, state) {
+                    (Some(w), Some(s)) => Some(w.min(s)),
+                    _ => None,
+                };
+            }
+            let Some(expected) = worst else { continue };
+            if prefix == "Fig. 6:" || prefix == "Fig. 19:" {
+                // A second, exact condition (mismatches exist; the curve ends lower)
+                // can only lower the verdict.
+                assert!(rank(verdict) <= expected, "{c}");
+            } else {
+                assert_eq!(rank(verdict), expected, "{c}");
+                determined += 1;
+            }
+        }
+    }
+    assert!(determined > 0, "no fraction claim could be checked");
+    // The interval itself, recomputed from "P % of N" for Figs. 15 and 17.
+    for prefix in ["Fig. 15:", "Fig. 17:"] {
+        let c = claims
+            .iter()
+            .find(|c| c["claim"].as_str().unwrap().starts_with(prefix))
+            .unwrap();
+        let ours = c["ours"].as_str().unwrap();
+        let (pct, rest) = ours.split_once(" % of ").unwrap();
+        let n: f64 = rest.split(' ').next().unwrap().parse().unwrap();
+        let k = (pct.parse::<f64>().unwrap() * n / 100.0).round();
+        let [lo, hi] = wilson_roots(k, n);
+        let printed = percent_pairs(ours, "95 % Wilson [")[0];
+        assert_eq!(
+            printed,
+            [(100.0 * lo + 1e-9).floor(), (100.0 * hi - 1e-9).ceil()],
+            "{ours}"
+        );
+    }
+    let md = std::fs::read_to_string(out.join("report.md")).unwrap();
+    let html = std::fs::read_to_string(out.join("report.html")).unwrap();
+    let words = |v: &str| match v {
+        "Reproduced" => "reproduced",
+        "Consistent" => "consistent",
+        "Differs" => "differs",
+        _ => "not checked",
+    };
+    let class = |v: &str| match v {
+        "Reproduced" => "v-ok",
+        "Consistent" => "v-mid",
+        "Differs" => "v-diff",
+        _ => "v-none",
+    };
+    let count = |v: &str| claims.iter().filter(|c| c["verdict"] == v).count();
+    let counts = format!(
+        "{} reproduced, {} consistent, {} differ, {} not checked",
+        count("Reproduced"),
+        count("Consistent"),
+        count("Differs"),
+        count("NotChecked")
+    );
+    assert!(md.contains(&counts) && html.contains(&counts), "{counts}");
+    for v in ["Reproduced", "Consistent", "Differs", "NotChecked"] {
+        let rows = format!("| **{}** |", words(v));
+        assert_eq!(md.matches(&rows).count(), count(v), "{v} in report.md");
+        let cell = format!("<td class=\"verdict {}\">{}</td>", class(v), words(v));
+        assert_eq!(html.matches(&cell).count(), count(v), "{v} in report.html");
+        assert!(
+            md.contains(&format!("- **{}**: ", words(v))),
+            "legend of {v}"
+        );
+    }
+    assert!(
+        md.contains("95 % Wilson score interval") && html.contains("95 % Wilson score interval")
+    );
+}
+
 #[test]
 fn the_report_renders_in_a_headless_browser_with_every_image() {
     let out = output_dir();
