@@ -37,9 +37,11 @@ pub struct Band {
 impl Band {
     /// "About x": `[x − 0.15, x + 0.15]` ([`ABOUT_HALF_WIDTH`]), clipped to [0, 1].
     pub const fn about(x: f64) -> Band {
+        // `f64::max`/`min` are not `const` at the crate's MSRV.
+        let (lo, hi) = (x - ABOUT_HALF_WIDTH, x + ABOUT_HALF_WIDTH);
         Band {
-            lo: (x - ABOUT_HALF_WIDTH).max(0.0),
-            hi: (x + ABOUT_HALF_WIDTH).min(1.0),
+            lo: if lo < 0.0 { 0.0 } else { lo },
+            hi: if hi > 1.0 { 1.0 } else { hi },
         }
     }
 
