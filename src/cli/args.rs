@@ -242,9 +242,7 @@ impl ModelArgs {
         let mut p = M::default();
         if let Some(path) = &self.config {
             // A missing or unreadable config is the user's input: exit 2.
-            let text = std::fs::read_to_string(path).map_err(|e| {
-                UsageError(format!("cannot read config file {}: {e}", path.display()))
-            })?;
+            let text = super::input::read_text(path, "config file")?;
             p = parse_config_into(&text, p)
                 .with_context(|| format!("in config file {}", path.display()))?;
         }

@@ -3,6 +3,7 @@
 
 mod args;
 mod compare;
+mod input;
 mod interface;
 pub mod out;
 mod params;

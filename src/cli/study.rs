@@ -80,8 +80,7 @@ fn usage(e: JournalError) -> anyhow::Error {
 
 /// Read and check a study file (exit 2 for anything wrong in it).
 fn read_spec(path: &Path) -> Result<StudySpec> {
-    let text = std::fs::read_to_string(path)
-        .map_err(|e| UsageError(format!("cannot read study file {}: {e}", path.display())))?;
+    let text = super::input::read_text(path, "study file")?;
     let spec =
         StudySpec::parse(&text).with_context(|| format!("in study file {}", path.display()))?;
     check_study(&spec).with_context(|| format!("in study file {}", path.display()))?;
@@ -256,13 +255,8 @@ pub fn run_merge(a: MergeArgs) -> Result<()> {
     let mut shards: Vec<(PathBuf, ShardFile)> = Vec::new();
     for dir in &a.dirs {
         let path = dir.join(SHARD_FILE);
-        let text = std::fs::read_to_string(&path).map_err(|e| {
-            UsageError(format!(
-                "{} is not a study shard: cannot read {}: {e}",
-                dir.display(),
-                path.display()
-            ))
-        })?;
+        let text = super::input::read_text(&path, "shard file")
+            .map_err(|e| UsageError(format!("{} is not a study shard: {e}", dir.display())))?;
         let file: ShardFile = serde_json::from_str(&text).map_err(|e| {
             UsageError(format!(
                 "{} is not a study shard: {}: {e}",
