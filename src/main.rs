@@ -33,15 +33,7 @@ fn main() -> ExitCode {
             };
         }
         Err(e) => {
-            // clap's message spans several lines (usage, hints); keep the first, so
-            // every rejection is one line.
-            let text = e.to_string();
-            let first = text
-                .lines()
-                .next()
-                .unwrap_or("invalid arguments")
-                .trim_start_matches("error: ");
-            cli::out::note(&format!("error: {first} (see --help)"));
+            cli::out::note(&format!("error: {} (see --help)", one_line(&e.to_string())));
             return ExitCode::from(cli::EXIT_USAGE);
         }
     };
@@ -50,15 +42,82 @@ fn main() -> ExitCode {
         Err(e) if cli::is_broken_pipe(&e) => ExitCode::SUCCESS,
         Err(e) => {
             // One line: the context chain joined, so scripts can grep it.
-            let msg = e
-                .chain()
-                .map(|c| c.to_string())
-                .collect::<Vec<_>>()
-                .join(": ");
+            let msg = joined(e.chain().map(|c| c.to_string()));
             // A message spanning lines (from a dependency) still prints as one.
             let msg = msg.lines().collect::<Vec<_>>().join("; ");
             cli::out::note(&format!("error: {msg}"));
             ExitCode::from(cli::exit_code(&e))
         }
+    }
+}
+
+/// clap's message in one line. It spans several (usage, hints): the first
+/// line is kept, and when it ends in a colon, the indented lines that
+/// complete it (`the following required arguments were not provided:` then
+/// one line per argument) are joined to it.
+fn one_line(text: &str) -> String {
+    let mut lines = text.lines();
+    let first = lines
+        .next()
+        .unwrap_or("invalid arguments")
+        .trim_start_matches("error: ");
+    if !first.ends_with(':') {
+        return first.to_string();
+    }
+    let items: Vec<&str> = lines
+        .take_while(|l| l.starts_with(char::is_whitespace) && !l.trim().is_empty())
+        .map(str::trim)
+        .collect();
+    if items.is_empty() {
+        first.trim_end_matches(':').to_string()
+    } else {
+        format!("{first} {}", items.join(", "))
+    }
+}
+
+/// An error chain's messages joined by `: `, skipping a cause whose message
+/// already ends the text: an error that prints its source and also returns
+/// it from `source()` would otherwise say it twice.
+fn joined(messages: impl Iterator<Item = String>) -> String {
+    let mut text = String::new();
+    for m in messages {
+        if text.is_empty() {
+            text = m;
+        } else if !text.ends_with(&m) {
+            text.push_str(": ");
+            text.push_str(&m);
+        }
+    }
+    text
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn clap_lists_are_joined_to_their_line() {
+        let text = "error: the following required arguments were not provided:\n  \
+                    --param <PARAM>\n  <DIRS>...\n\nUsage: hybridsim merge\n";
+        assert_eq!(
+            one_line(text),
+            "the following required arguments were not provided: --param <PARAM>, <DIRS>..."
+        );
+        let text = "error: unexpected argument '--x' found\n\n  tip: ...\n\nUsage: hybridsim\n";
+        assert_eq!(one_line(text), "unexpected argument '--x' found");
+    }
+
+    #[test]
+    fn a_cause_already_printed_is_not_repeated() {
+        let chain = ["journal j: denied (os error 1)", "denied (os error 1)"];
+        assert_eq!(
+            joined(chain.iter().map(|s| s.to_string())),
+            "journal j: denied (os error 1)"
+        );
+        let chain = ["in config file c", "invalid k_p = -1"];
+        assert_eq!(
+            joined(chain.iter().map(|s| s.to_string())),
+            "in config file c: invalid k_p = -1"
+        );
     }
 }

@@ -74,8 +74,9 @@ pub fn run(a: ReproduceArgs) -> Result<()> {
         settings.only = Some(set);
     }
     let jobs = super::jobs(a.jobs)?;
-    std::fs::create_dir_all(&a.out)
-        .with_context(|| format!("cannot create output directory {}", a.out.display()))?;
+    // An `--out` that cannot take files is the user's input (exit 2), found
+    // before any computation.
+    super::args::prepare_output_dir(&a.out)?;
     let pool = rayon::ThreadPoolBuilder::new()
         .num_threads(jobs)
         .build()
