@@ -76,7 +76,7 @@ fn parse_values(spec: &str, log: bool) -> Result<Vec<f64>> {
             .parse()
             .map_err(|_| bad("count is not a whole number"))?;
         let grid = if log { geometric_grid } else { linear_grid };
-        return Ok(grid(start, end, count)?);
+        return grid(start, end, count).map_err(|e| in_flag_terms(e.into(), &[&SWEEP_FLAGS]));
     }
     if parts.len() != 1 {
         return Err(bad("expected a list a,b,c or start:end:count").into());

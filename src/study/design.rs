@@ -16,7 +16,7 @@ use super::sweep::{
 };
 use crate::error::{Error, Result};
 use crate::models::interface::InterfaceError;
-use crate::models::registry::unknown_parameter;
+use crate::models::registry::{short, unknown_parameter};
 use crate::models::SplitSystem;
 use serde::Serialize;
 
@@ -180,57 +180,84 @@ pub fn linear_grid(start: f64, end: f64, count: usize) -> Result<Vec<f64>> {
     if !(start.is_finite() && end.is_finite()) {
         return Err(Error::invalid(
             "values",
-            format!("{start}:{end}:{count}"),
+            grid_text(start, end, count),
             "finite ends",
         ));
     }
     if count == 0 || count > MAX_POINTS {
         return Err(Error::invalid(
             "values",
-            format!("{start}:{end}:{count}"),
+            grid_text(start, end, count),
             format!("a count from 1 to {MAX_POINTS}"),
         ));
     }
     if count == 1 {
         return Ok(vec![start]);
     }
-    let step = (end - start) / (count - 1) as f64;
+    let n = (count - 1) as f64;
+    let step = (end - start) / n;
     Ok((0..count)
         .map(|i| {
             if i == count - 1 {
                 end
-            } else {
+            } else if step.is_finite() {
                 start + i as f64 * step
+            } else {
+                // `end − start` overflowed (ends of opposite signs near
+                // `f64::MAX`): the weighted mean of the ends, whose terms
+                // have opposite signs and so cannot overflow.
+                let t = i as f64 / n;
+                start * (1.0 - t) + end * t
             }
         })
         .collect())
 }
 
 /// The geometric grid of `count` values from `start` to `end` inclusive, both
-/// positive: `start (end/start)^{i/(count−1)}`, the last `end` exactly. For
-/// gains swept over decades.
+/// positive: `start (end/start)^{i/(count−1)}`, the first `start` and the
+/// last `end` exactly. For gains swept over decades.
+///
+/// Computed in log space, as `10^x` for `x` on the [`linear_grid`] from
+/// `log10 start` to `log10 end`: the ratio `end/start` itself overflows for
+/// ends far apart (`1e-320` to `1`: `1e320` is beyond `f64`), while the
+/// exponents stay between those of the ends. Base 10 makes a grid of whole decades exact
+/// (`1:1000:4` is 1, 10, 100, 1000). Each value is clamped into the ends'
+/// interval, against rounding past an end that is near `f64::MAX`.
 ///
 /// # Errors
-/// As [`linear_grid`], and [`Error::InvalidParameter`] unless both ends are positive.
+/// As [`linear_grid`], and [`Error::InvalidParameter`] unless both ends are
+/// positive and finite.
 pub fn geometric_grid(start: f64, end: f64, count: usize) -> Result<Vec<f64>> {
-    if !(start > 0.0 && end > 0.0) {
+    if !(start > 0.0 && end > 0.0 && start.is_finite() && end.is_finite()) {
         return Err(Error::invalid(
             "values",
-            format!("{start}:{end}:{count}"),
-            "positive ends for a logarithmic grid",
+            grid_text(start, end, count),
+            "positive finite ends for a logarithmic grid",
         ));
     }
-    let fractions = linear_grid(0.0, 1.0, count)?;
-    let last = fractions.len() - 1;
-    Ok(fractions
+    let exponents = linear_grid(start.log10(), end.log10(), count).map_err(|_| {
+        Error::invalid(
+            "values",
+            grid_text(start, end, count),
+            format!("a count from 1 to {MAX_POINTS}"),
+        )
+    })?;
+    let last = exponents.len() - 1;
+    let (lo, hi) = (start.min(end), start.max(end));
+    Ok(exponents
         .iter()
         .enumerate()
-        .map(|(i, &t)| match i {
+        .map(|(i, &x)| match i {
             0 => start,
             i if i == last => end,
-            _ => start * (end / start).powf(t),
+            _ => 10f64.powf(x).clamp(lo, hi),
         })
         .collect())
+}
+
+/// A grid as the user writes it, numbers short: `1e-320:1:3`.
+fn grid_text(start: f64, end: f64, count: usize) -> String {
+    format!("{}:{}:{count}", short(start), short(end))
 }
 
 #[cfg(test)]
@@ -265,6 +292,58 @@ mod tests {
         );
         assert_eq!(geometric_grid(5.0, 7.0, 1).unwrap(), [5.0]);
         assert!(geometric_grid(0.0, 1.0, 3).is_err());
+    }
+
+    #[test]
+    fn geometric_grid_spans_ends_whose_ratio_overflows() {
+        // 1e-320 / 1 is 1e320, beyond f64; the midpoint is the geometric
+        // mean sqrt(start · 1) of the ends as stored (1e-320 is subnormal,
+        // 9.99989e-321, so the mean is 9.99994e-161, not 1e-160).
+        let start = 1e-320;
+        let g = geometric_grid(start, 1.0, 3).unwrap();
+        assert_eq!((g[0], g[2]), (start, 1.0));
+        let mean = f64::sqrt(start);
+        assert!(((g[1] - mean) / mean).abs() < 1e-12, "{g:?} {mean:e}");
+        // Whole decades are exact, ascending and descending.
+        assert_eq!(
+            geometric_grid(1.0, 1000.0, 4).unwrap(),
+            [1.0, 10.0, 100.0, 1000.0]
+        );
+        assert_eq!(
+            geometric_grid(1e3, 1e-3, 7).unwrap(),
+            [1e3, 1e2, 1e1, 1.0, 1e-1, 1e-2, 1e-3]
+        );
+        // Every value stays within the ends, even next to f64::MAX.
+        let g = geometric_grid(f64::MAX / 2.0, f64::MAX, MAX_POINTS).unwrap();
+        assert!(g.iter().all(|v| v.is_finite() && *v >= f64::MAX / 2.0));
+        assert!(g.windows(2).all(|w| w[0] <= w[1]));
+        for (start, end) in [(f64::INFINITY, 1.0), (1.0, f64::NAN), (-1.0, 1.0)] {
+            assert!(geometric_grid(start, end, 3).is_err(), "{start}:{end}");
+        }
+        let err = geometric_grid(1e-320, 1.0, 0).unwrap_err().to_string();
+        assert_eq!(
+            err,
+            "invalid values = 1e-320:1:0: expected a count from 1 to 10000"
+        );
+    }
+
+    #[test]
+    fn linear_grid_spans_ends_whose_difference_overflows() {
+        // MAX − (−MAX) overflows; the grid is still symmetric about 0.
+        let g = linear_grid(-f64::MAX, f64::MAX, 5).unwrap();
+        for (i, v) in g.iter().enumerate() {
+            // (i − 2) · MAX/2 is exact in f64.
+            let expected = (i as f64 - 2.0) * (f64::MAX / 2.0);
+            assert!(
+                (v - expected).abs() <= 4.0 * f64::EPSILON * f64::MAX / 2.0,
+                "{g:?}"
+            );
+        }
+        assert_eq!(g[2], 0.0);
+        let err = linear_grid(1e308, f64::INFINITY, 2)
+            .unwrap_err()
+            .to_string();
+        assert_eq!(err, "invalid values = 1e308:inf:2: expected finite ends");
     }
 
     #[test]
