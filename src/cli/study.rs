@@ -131,20 +131,12 @@ pub fn run(a: StudyArgs) -> Result<()> {
         .num_threads(jobs)
         .build()
         .context("cannot start worker threads")?;
-    let interrupt = Arc::new(AtomicBool::new(false));
-    {
-        let flag = Arc::clone(&interrupt);
-        let _ = ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst));
-    }
-    let done = AtomicBool::new(false);
     let reused = journal.completed();
-    let result = std::thread::scope(|scope| {
-        scope.spawn(|| watchdog(&interrupt, &done, &journal));
-        let _stop = SetOnDrop(&done);
+    let files = interruptible(&journal, |interrupt| {
         let progress = Progress::new();
         let control = StudyControl {
             journal: Some(&journal),
-            interrupt: Some(&interrupt),
+            interrupt: Some(interrupt),
         };
         let label = if shard.count == 1 {
             "study".to_string()
@@ -162,22 +154,7 @@ pub fn run(a: StudyArgs) -> Result<()> {
         };
         progress.finish();
         r.map_err(anyhow::Error::from)
-    });
-    let files = match result {
-        Err(e)
-            if matches!(
-                e.downcast_ref::<hybridsim::Error>(),
-                Some(hybridsim::Error::Interrupted)
-            ) =>
-        {
-            return Err(e.context(format!(
-                "stopped by Ctrl-C with {} points in {} (rerun the same command to resume)",
-                journal.completed() + journal.written(),
-                journal.path().display()
-            )))
-        }
-        r => r?,
-    };
+    })?;
     if reused > 0 {
         super::out::note(&format!(
             "reused {reused} journaled points from {}",
@@ -208,6 +185,50 @@ fn expected(e: &hybridsim::Error) -> String {
     match e {
         hybridsim::Error::InvalidParameter { expected, .. } => format!("expected {expected}"),
         e => e.to_string(),
+    }
+}
+
+/// Run `work` with Ctrl-C handled: the handler sets the flag `work` gets
+/// (no new point starts; points in flight finish and are journaled), and a
+/// [`watchdog`] exits 130 if the run has not stopped within
+/// [`INTERRUPT_GRACE`]. A run that stops by itself ends with
+/// [`hybridsim::Error::Interrupted`] (exit 130), saying how many points the
+/// journal holds.
+///
+/// # Errors
+/// Those of `work`.
+pub(super) fn interruptible<R>(
+    journal: &StudyJournal,
+    work: impl FnOnce(&AtomicBool) -> Result<R>,
+) -> Result<R> {
+    let interrupt = Arc::new(AtomicBool::new(false));
+    {
+        let flag = Arc::clone(&interrupt);
+        // A second handler cannot be installed (tests call `run` once per process).
+        let _ = ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst));
+    }
+    let done = AtomicBool::new(false);
+    let result = std::thread::scope(|scope| {
+        scope.spawn(|| watchdog(&interrupt, &done, journal));
+        // Set `done` however `work` ends, a panic included: otherwise the
+        // scope would wait for the watchdog forever.
+        let _stop = SetOnDrop(&done);
+        work(&interrupt)
+    });
+    match result {
+        Err(e)
+            if matches!(
+                e.downcast_ref::<hybridsim::Error>(),
+                Some(hybridsim::Error::Interrupted)
+            ) =>
+        {
+            Err(e.context(format!(
+                "stopped by Ctrl-C with {} points in {} (rerun the same command to resume)",
+                journal.completed() + journal.written(),
+                journal.path().display()
+            )))
+        }
+        r => r,
     }
 }
 

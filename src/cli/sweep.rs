@@ -197,32 +197,35 @@ fn run_as_study<M: SplitSystem>(
         false,
     )
     .map_err(usage)?;
-    let control = StudyControl {
-        journal: Some(&journal),
-        interrupt: None,
-    };
-    let progress = Progress::new();
     let mut points = Vec::with_capacity(spec.points());
-    let result = pool.install(|| {
-        run_study(
-            spec,
-            Shard::ALL,
-            control,
-            &|done, total| progress.set_count("sweep", done, total),
-            &mut |p| {
-                points.push(DesignPoint {
-                    value: p.values[0],
-                    reference: p.reference,
-                    hybrid: p.hybrid,
-                    err_lambda1: p.err_lambda1,
-                    interface: p.interface.map(Into::into),
-                });
-                Ok(())
-            },
-        )
-    });
-    progress.finish();
-    result.map_err(|e| in_flag_terms(e.into(), &[&SWEEP_FLAGS]))?;
+    // Ctrl-C as in `study`: the journal keeps the finished points, exit 130.
+    super::study::interruptible(&journal, |interrupt| {
+        let control = StudyControl {
+            journal: Some(&journal),
+            interrupt: Some(interrupt),
+        };
+        let progress = Progress::new();
+        let result = pool.install(|| {
+            run_study(
+                spec,
+                Shard::ALL,
+                control,
+                &|done, total| progress.set_count("sweep", done, total),
+                &mut |p| {
+                    points.push(DesignPoint {
+                        value: p.values[0],
+                        reference: p.reference,
+                        hybrid: p.hybrid,
+                        err_lambda1: p.err_lambda1,
+                        interface: p.interface.map(Into::into),
+                    });
+                    Ok(())
+                },
+            )
+        });
+        progress.finish();
+        result.map_err(|e| in_flag_terms(e.into(), &[&SWEEP_FLAGS]))
+    })?;
     Ok(DesignSweep {
         parameter: spec.axes[0].name.clone(),
         base: *base,
