@@ -3,6 +3,7 @@
 
 use crate::analysis::frequency::{BodePoint, InterfaceReport, MarginLoop};
 use crate::models::registry::short;
+use crate::output::csv_number;
 use crate::output::plot::{Figure, Panel, Series};
 use std::fmt::Write as _;
 
@@ -103,14 +104,18 @@ pub fn report_text(r: &InterfaceReport) -> String {
     out
 }
 
-/// Bode data as CSV: `omega,magnitude,magnitude_db,phase` (phase in rad, unwrapped).
+/// Bode data as CSV: `omega,magnitude,magnitude_db,phase` (phase in rad,
+/// unwrapped), numbers as [`csv_number`] writes them.
 pub fn bode_csv(points: &[BodePoint]) -> String {
     let mut out = String::from("omega,magnitude,magnitude_db,phase\n");
     for p in points {
         let _ = writeln!(
             out,
             "{},{},{},{}",
-            p.omega, p.magnitude, p.magnitude_db, p.phase
+            csv_number(p.omega),
+            csv_number(p.magnitude),
+            csv_number(p.magnitude_db),
+            csv_number(p.phase)
         );
     }
     out

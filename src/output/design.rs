@@ -1,6 +1,7 @@
 //! Output of a design sweep ([`crate::study::design`]): a CSV table, a figure
 //! and a readable summary.
 
+use super::csv_number;
 use super::plot::{Figure, Legend, Panel, Series, Style};
 use crate::models::ParameterSet;
 use crate::study::design::{DesignPoint, DesignSweep};
@@ -29,8 +30,8 @@ pub const CSV_COLUMNS: [&str; 14] = [
 fn system_cells(r: &PointOutcome<PointResult>) -> [String; 4] {
     match r {
         Ok(p) => [
-            p.exponents[0].to_string(),
-            p.exponents_stderr[0].to_string(),
+            csv_number(p.exponents[0]),
+            csv_number(p.exponents_stderr[0]),
             p.classification.to_string(),
             p.period.map_or(String::new(), |n| n.to_string()),
         ],
@@ -48,11 +49,11 @@ fn cell(s: &str) -> String {
 }
 
 fn optional(v: Option<f64>) -> String {
-    v.map_or(String::new(), |x| x.to_string())
+    v.map_or(String::new(), csv_number)
 }
 
 fn row(p: &DesignPoint) -> Vec<String> {
-    let mut cells = vec![p.value.to_string()];
+    let mut cells = vec![csv_number(p.value)];
     cells.extend(system_cells(&p.reference));
     cells.extend(system_cells(&p.hybrid));
     cells.push(optional(p.err_lambda1));
@@ -71,7 +72,7 @@ fn row(p: &DesignPoint) -> Vec<String> {
 
 /// The sweep as CSV: `#` lines with the swept parameter, the base point and the
 /// settings, a header of [`CSV_COLUMNS`], one row per value (empty cells where
-/// a system failed; the reason in `error`). Numbers round-trip.
+/// a system failed; the reason in `error`). Numbers round-trip ([`csv_number`]).
 pub fn csv<M: ParameterSet>(s: &DesignSweep<M>) -> String {
     let t = &s.settings;
     let mut out = String::new();
