@@ -6,6 +6,7 @@ use super::out::Output;
 use anyhow::{Context, Result};
 use clap::Args;
 use hybridsim::analysis::frequency::{bode, interface_report, log_frequencies, Scan};
+use hybridsim::models::registry::short;
 use hybridsim::models::{Interface, SplitSystem};
 use hybridsim::output::bode::{bode_csv, bode_figure, report_text};
 use std::path::PathBuf;
@@ -69,14 +70,15 @@ pub fn run(a: InterfaceArgs) -> Result<()> {
     if !(a.omega_min > 0.0 && a.omega_min.is_finite()) {
         return Err(UsageError(format!(
             "invalid --omega-min {}: expected a finite number > 0",
-            a.omega_min
+            short(a.omega_min)
         ))
         .into());
     }
     if !(a.omega_max > a.omega_min && a.omega_max.is_finite()) {
         return Err(UsageError(format!(
             "invalid --omega-max {}: expected a finite number > --omega-min {}",
-            a.omega_max, a.omega_min
+            short(a.omega_max),
+            short(a.omega_min)
         ))
         .into());
     }

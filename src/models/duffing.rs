@@ -40,7 +40,7 @@
 
 #[cfg(feature = "config")]
 use super::registry::parse_config_into;
-use super::registry::{ParameterSet, ParameterSpec, Range, OMEGA};
+use super::registry::{short, ParameterSet, ParameterSpec, Range, OMEGA};
 use super::split::{Coordinate, RigidStart, SplitLayout, SplitSystem};
 use super::Interface;
 use crate::error::{Error, Result};
@@ -337,7 +337,7 @@ impl DuffingHybrid {
         if csi != 0.0 && !matches!(interface.actuator, super::Actuator::SpringMassDamper { .. }) {
             return Err(Error::invalid(
                 "csi",
-                csi,
+                short(csi),
                 "0 unless the actuator is the spring-mass-damper (--actuator smd), the \
                  one whose mass the specimen force is modelled to load",
             ));
@@ -345,7 +345,7 @@ impl DuffingHybrid {
         if csi != 0.0 && den.degree() > 1 {
             return Err(Error::invalid(
                 "csi",
-                csi,
+                short(csi),
                 "0 unless the controller's denominator has degree <= 1 (P, PI, PID) \
                  and there is no compensator or delay",
             ));
@@ -358,7 +358,7 @@ impl DuffingHybrid {
         if csi != 0.0 && actuator.cancel_origin() != actuator {
             return Err(Error::invalid(
                 "csi",
-                csi,
+                short(csi),
                 "0 for an actuator without a spring (k_a = 0): the specimen's force \
                  would drift it, a closed-loop pole at s = 0",
             ));

@@ -113,12 +113,16 @@ impl HybridPendulum {
         if !(l_c > 0.0 && l_c < 1.0) {
             return Err(Error::invalid(
                 "l_c",
-                l_c,
+                short(l_c),
                 "a number in (0, 1) (Lc + Lp = 1)",
             ));
         }
         if !(gamma >= 0.0 && gamma.is_finite()) {
-            return Err(Error::invalid("gamma", gamma, "a finite number >= 0"));
+            return Err(Error::invalid(
+                "gamma",
+                short(gamma),
+                "a finite number >= 0",
+            ));
         }
         let l_p = 1.0 - l_c;
         let a = l_c.powi(3) / 3.0;
