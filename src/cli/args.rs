@@ -295,9 +295,88 @@ impl ModelArgs {
             }
         });
         // A value the user typed as a flag is named by that flag.
+        let check = check.map_err(|e| short_delay(&p, e));
         check.map_err(|e| in_flag_terms(e.into(), &[&given]))?;
         Ok(p)
     }
+}
+
+/// Whether `e` is the hybrid's stiffness refusal (`‖L‖∞` above its bound).
+fn too_stiff(e: &hybridsim::Error) -> bool {
+    matches!(e, hybridsim::Error::InvalidParameter { name, value, .. }
+        if name == "interface" && value.contains("‖L‖∞"))
+}
+
+/// A hybrid refused as too stiff because of a short delay `τd > 0`, named
+/// as the delay: the Padé approximant of `e^{−τd s}` has poles of size
+/// about `order/τd`, so a short delay alone can push `‖L‖∞` past the bound.
+/// When the same parameters without delay are not too stiff, the error
+/// becomes one about `delay`, with the shortest delay that is not (found by
+/// bisection on `log τd`, printed rounded up to 3 digits); other errors pass.
+fn short_delay<M: SplitSystem>(p: &M, e: hybridsim::Error) -> hybridsim::Error {
+    let Some(tau) = p.get("delay").filter(|&d| d > 0.0) else {
+        return e;
+    };
+    if !too_stiff(&e) {
+        return e;
+    }
+    let stiff_at = |d: f64| {
+        let mut q = *p;
+        q.set("delay", d).is_ok() && q.hybrid().is_err_and(|e| too_stiff(&e))
+    };
+    if stiff_at(0.0) {
+        return e;
+    }
+    let in_range = |d: f64| {
+        let mut q = *p;
+        q.set("delay", d).is_ok() && q.validate_ranges().is_ok()
+    };
+    // Bracket: `lo` stiff, `hi` not, both in the delay's range.
+    let (mut lo, mut hi) = (tau, tau);
+    while stiff_at(hi) {
+        lo = hi;
+        hi *= 16.0;
+        if !in_range(hi) {
+            return e;
+        }
+    }
+    for _ in 0..60 {
+        let mid = (lo * hi).sqrt();
+        if stiff_at(mid) {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+        if hi / lo < 1.0 + 1e-4 {
+            break;
+        }
+    }
+    let rounded = round_up_3(hi);
+    let least = if stiff_at(rounded) { hi } else { rounded };
+    let norm = match &e {
+        hybridsim::Error::InvalidParameter { value, .. } => {
+            value.split(" for ").next().unwrap_or_default().to_string()
+        }
+        _ => String::new(),
+    };
+    hybridsim::Error::invalid(
+        "delay",
+        hybridsim::models::registry::short(tau),
+        format!(
+            "0 or at least {}: a shorter delay's Padé approximant (order `pade_order`) \
+             makes the hybrid too stiff, ‖L‖∞ = {norm} > 1e12, the stiffness hybridsim's \
+             solvers are verified to",
+            hybridsim::models::registry::short(least)
+        ),
+    )
+}
+
+/// `x > 0` rounded up to 3 significant digits.
+fn round_up_3(x: f64) -> f64 {
+    let scale = 10f64.powi(x.log10().floor() as i32 - 2);
+    let r = (x / scale).ceil() * scale;
+    // Back through text, so it prints as its 3 digits (`1.35e-5`, not `1.3500000000000001e-5`).
+    format!("{r:.2e}").parse().unwrap_or(r)
 }
 
 /// How much of the parameters [`ModelArgs`] checks.

@@ -39,8 +39,8 @@ pub struct CompareArgs {
     )]
     delta_tau: f64,
     /// Blocks for the exponents' standard errors.
-    #[arg(long, default_value_t = 20)]
-    blocks: usize,
+    #[arg(long, default_value_t = 20, allow_hyphen_values = true)]
+    blocks: i64,
     /// Time at which the L2 errors E2 and E2h are reported (paper: 1000).
     #[arg(long, default_value_t = 1000.0, allow_hyphen_values = true)]
     l2_time: f64,
@@ -136,7 +136,8 @@ pub fn run(a: CompareArgs) -> Result<()> {
         transient: a.transient,
         t_end: a.t_end,
         renormalisation_interval: a.delta_tau,
-        blocks: a.blocks,
+        // A negative count is refused below, as fewer than two blocks are.
+        blocks: usize::try_from(a.blocks).unwrap_or(0),
         l2_time: a.l2_time,
         ..CompareSettings::default()
     };
@@ -144,7 +145,26 @@ pub fn run(a: CompareArgs) -> Result<()> {
         .tolerances
         .validate()
         .and_then(|()| settings.validate())
+        .map_err(|e| match e {
+            // The count as typed, not the 0 a negative one became.
+            hybridsim::Error::InvalidParameter { name, expected, .. } if name == "blocks" => {
+                hybridsim::Error::InvalidParameter {
+                    name,
+                    value: a.blocks.to_string(),
+                    expected,
+                }
+            }
+            e => e,
+        })
         .map_err(|e| in_flag_terms(e.into(), &[&COMMON_FLAGS, &COMPARE_FLAGS]))?;
+    // The forcing period against the horizon, before any integration.
+    with_model!(choice, p => {
+        let flags = model_flags(p);
+        let flags: Vec<(&str, &str)> = flags.iter().map(|(n, f)| (*n, f.as_str())).collect();
+        settings
+            .validate_for_frequency(p.forcing_frequency())
+            .map_err(|e| in_flag_terms(e.into(), &[&flags, &COMMON_FLAGS, &COMPARE_FLAGS]))?;
+    });
     out::check(a.out.as_deref())?;
     let progress = Progress::new();
     let text = with_model!(choice, p => {

@@ -14,7 +14,7 @@
 use super::parts::{ActuatorKind, CompensatorKind, ControllerKind, DelayModel, RthsActuator};
 use super::registry::{Choice, ParameterSet};
 use crate::error::{Error, Result};
-use crate::models::registry::short;
+use crate::models::registry::{approx, short};
 use num_complex::Complex64;
 use serde::{Deserialize, Serialize};
 
@@ -520,7 +520,27 @@ impl InterfaceParts {
             ControllerKind::P => Controller::P { k_p },
             ControllerKind::Pi | ControllerKind::Pid if k_d == 0.0 => Controller::Pi { k_p, k_i },
             _ if n.is_infinite() => Controller::Pid { k_p, k_i, k_d },
-            _ => Controller::FilteredPid { k_p, k_i, k_d, n },
+            _ => {
+                let c = Controller::FilteredPid { k_p, k_i, k_d, n };
+                // C(s) carries Kp/N, Ki/N and 1/N (see `transfer_function`):
+                // a positive N so small that they overflow is named here,
+                // rather than as an infinite coefficient of the controller.
+                let tf = c.transfer_function();
+                let finite = |p: &Polynomial| p.coefficients.iter().all(|a| a.is_finite());
+                if n > 0.0 && !(finite(&tf.num) && finite(&tf.den)) {
+                    return Err(Error::invalid(
+                        "n_d",
+                        short(n),
+                        format!(
+                            "a number > 0 or inf large enough that `k_p`/N, `k_i`/N and 1/N \
+                             are finite: at least max(1, |`k_p`|, |`k_i`|)/{} = {}",
+                            short(f64::MAX),
+                            approx(k_p.abs().max(k_i.abs()).max(1.0) / f64::MAX)
+                        ),
+                    ));
+                }
+                c
+            }
         };
         let compensator = match CompensatorKind::parse(choice("compensator"))? {
             CompensatorKind::None => Compensator::None,

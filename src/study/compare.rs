@@ -108,6 +108,33 @@ impl CompareSettings {
         Ok(())
     }
 
+    /// Check the run against the forcing frequency `omega` (Ω), before any
+    /// integration: the stroboscopic section needs at least one forcing
+    /// period `T = 2π/Ω` between `transient` and `t_end`
+    /// (`t_end ≥ transient + T`, as [`crate::analysis::stroboscopic_section`]
+    /// requires), so `Ω ≥ 2π/(t_end − transient)`; a subnormal Ω makes `T`
+    /// infinite. Refused here, the run does not integrate for minutes first.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] naming `omega`, its least value at these
+    /// settings in the message.
+    pub fn validate_for_frequency(&self, omega: f64) -> Result<()> {
+        let period = std::f64::consts::TAU / omega;
+        if !(self.t_end >= self.transient + period) {
+            return Err(Error::invalid(
+                "omega",
+                short(omega),
+                format!(
+                    "at least 2π/(`t_end` − `transient`) = {}: the Poincaré section needs one \
+                     forcing period 2π/Ω after the transient (2π/Ω = {})",
+                    approx(std::f64::consts::TAU / (self.t_end - self.transient)),
+                    approx(period)
+                ),
+            ));
+        }
+        Ok(())
+    }
+
     /// The Lyapunov settings implied.
     pub fn lyapunov_settings(&self) -> LyapunovSettings {
         LyapunovSettings {
@@ -668,6 +695,7 @@ pub fn compare<M: SplitSystem>(
     let layout = parameters.layout();
     parameters.validate()?;
     settings.validate()?;
+    settings.validate_for_frequency(parameters.forcing_frequency())?;
     let reference = parameters.reference()?;
     let hybrid = parameters.hybrid()?;
     let y_ref = settings.initial.reference();
