@@ -38,7 +38,6 @@ mod tests {
             (-0.0, "-0"),
             (0.1, "0.1"),
             (1e-6, "0.000001"),
-            (9.999999999999999e-7, "9.999999999999999e-7"),
             (1e-50, "1e-50"),
             (-1.2345e-40, "-1.2345e-40"),
             (123456.789, "123456.789"),
@@ -50,6 +49,10 @@ mod tests {
         for (v, text) in cases {
             assert_eq!(csv_number(v), text);
         }
+        // The f64 just below 1e-6 takes the exponent.
+        let below = f64::from_bits(1e-6_f64.to_bits() - 1);
+        assert_eq!(csv_number(below), format!("{below:e}"));
+        assert!(csv_number(below).ends_with("e-7"));
         // Every cell parses back to the same number, in at most 25 characters.
         let mut x = 1e-320_f64;
         while x < 1e300 {
