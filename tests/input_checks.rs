@@ -326,7 +326,7 @@ fn sweep_stops_on_ctrl_c_with_exit_130_and_resumes_from_its_journal() {
         sent.elapsed()
     );
     let kept = journal_lines(&journal) - 1;
-    assert!(kept >= 2 && kept < 60, "{kept} points");
+    assert!((2..60).contains(&kept), "{kept} points");
     assert!(!out.join("sweep.csv").exists());
     // Every journal line is whole JSON.
     for line in fs::read_to_string(&journal).unwrap().lines() {
