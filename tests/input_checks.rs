@@ -11,9 +11,13 @@ use std::time::{Duration, Instant};
 
 const BIN: &str = env!("CARGO_BIN_EXE_hybridsim");
 
-/// Run with a deadline: a run that blocks (a FIFO with no writer) is killed
-/// and fails the test instead of hanging it.
+/// Run with a deadline of a minute: a run that blocks (a FIFO with no
+/// writer) is killed and fails the test instead of hanging it.
 fn hybridsim(args: &[&str]) -> Output {
+    hybridsim_within(args, Duration::from_secs(60))
+}
+
+fn hybridsim_within(args: &[&str], limit: Duration) -> Output {
     let child = Command::new(BIN)
         .args(args)
         .stdin(Stdio::null())
@@ -21,7 +25,7 @@ fn hybridsim(args: &[&str]) -> Output {
         .stderr(Stdio::piped())
         .spawn()
         .expect("binary runs");
-    wait_at_most(child, Duration::from_secs(60), args)
+    wait_at_most(child, limit, args)
 }
 
 fn wait_at_most(mut child: Child, limit: Duration, what: &[&str]) -> Output {
@@ -111,7 +115,8 @@ fn input_files_must_be_regular_files_of_at_most_16_mib() {
             vec!["it is a directory; expected a regular file"],
         ),
     ] {
-        assert_error(&hybridsim(&args), 2, &parts);
+        // A short deadline: a reader without a limit takes gigabytes a second.
+        assert_error(&hybridsim_within(&args, Duration::from_secs(5)), 2, &parts);
     }
     // Refused at once, not after reading gigabytes or waiting for a writer.
     assert!(
@@ -195,6 +200,15 @@ fn reproduce_refuses_an_out_it_cannot_write_with_exit_2() {
         // The OS error once, not repeated by the chain of causes.
         assert_eq!(stderr(&o).matches("(os error").count(), 1, "{}", stderr(&o));
     }
+    // A journal that cannot be opened (here a directory in its place) is
+    // named with its OS error once.
+    let out = dir.path().join("journal-dir");
+    fs::create_dir_all(out.join("journal.jsonl")).unwrap();
+    let o = run(out.to_str().unwrap());
+    let err = stderr(&o);
+    assert!(err.contains("journal.jsonl: "), "{err}");
+    assert_eq!(err.matches("(os error").count(), 1, "{err}");
+    assert_eq!(err.trim_end().lines().count(), 1, "{err}");
 }
 
 #[test]
