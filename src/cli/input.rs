@@ -15,9 +15,9 @@ use std::io::Read;
 use std::path::Path;
 
 /// Largest input file read: 16 MiB. A config or study file is a few
-/// kilobytes; the largest legitimate one (a study listing the most values
-/// its axes allow, [`hybridsim::study::design::MAX_POINTS`] each, at 25
-/// bytes a value) stays far below.
+/// kilobytes; the largest legitimate one, a study listing the most values
+/// its two axes allow ([`hybridsim::study::spec::MAX_AXIS_VALUES`] each, at
+/// most 25 bytes a value), is half a megabyte.
 pub const MAX_INPUT_BYTES: u64 = 16 << 20;
 
 /// Read the text file `path`, named `what` in messages (`config file`).
