@@ -75,7 +75,7 @@ fn parse_values(spec: &str, log: bool) -> Result<Vec<f64>> {
             .parse()
             .map_err(|_| bad("count is not a whole number"))?;
         let grid = if log { geometric_grid } else { linear_grid };
-        return Ok(grid(start, end, count)?);
+        return grid(start, end, count).map_err(|e| in_flag_terms(e.into(), &[&SWEEP_FLAGS]));
     }
     if parts.len() != 1 {
         return Err(bad("expected a list a,b,c or start:end:count").into());
@@ -196,32 +196,35 @@ fn run_as_study<M: SplitSystem>(
         false,
     )
     .map_err(usage)?;
-    let control = StudyControl {
-        journal: Some(&journal),
-        interrupt: None,
-    };
-    let progress = Progress::new();
     let mut points = Vec::with_capacity(spec.points());
-    let result = pool.install(|| {
-        run_study(
-            spec,
-            Shard::ALL,
-            control,
-            &|done, total| progress.set_count("sweep", done, total),
-            &mut |p| {
-                points.push(DesignPoint {
-                    value: p.values[0],
-                    reference: p.reference,
-                    hybrid: p.hybrid,
-                    err_lambda1: p.err_lambda1,
-                    interface: p.interface.map(Into::into),
-                });
-                Ok(())
-            },
-        )
-    });
-    progress.finish();
-    result.map_err(|e| in_flag_terms(e.into(), &[&SWEEP_FLAGS]))?;
+    // Ctrl-C as in `study`: the journal keeps the finished points, exit 130.
+    super::study::interruptible(&journal, |interrupt| {
+        let control = StudyControl {
+            journal: Some(&journal),
+            interrupt: Some(interrupt),
+        };
+        let progress = Progress::new();
+        let result = pool.install(|| {
+            run_study(
+                spec,
+                Shard::ALL,
+                control,
+                &|done, total| progress.set_count("sweep", done, total),
+                &mut |p| {
+                    points.push(DesignPoint {
+                        value: p.values[0],
+                        reference: p.reference,
+                        hybrid: p.hybrid,
+                        err_lambda1: p.err_lambda1,
+                        interface: p.interface.map(Into::into),
+                    });
+                    Ok(())
+                },
+            )
+        });
+        progress.finish();
+        result.map_err(|e| in_flag_terms(e.into(), &[&SWEEP_FLAGS]))
+    })?;
     Ok(DesignSweep {
         parameter: spec.axes[0].name.clone(),
         base: *base,
