@@ -355,7 +355,7 @@ fn the_tracking_measure_equals_the_compare_path_indicators_bit_for_bit() {
     assert_eq!(num("j1_delay"), t.j1_delay);
     assert_eq!(num("j2_rms"), t.j2_rms);
     assert_eq!(num("j3_peak"), t.j3_peak);
-    assert_eq!(num("e2"), e2.last().unwrap());
+    assert_eq!(num("e2"), e2);
     let json: serde_json::Value = serde_json::from_slice(&read(&out.join("study.json"))).unwrap();
     let tracking = &json["points"][0]["tracking"]["Ok"];
     assert_eq!(tracking["j1_delay"].as_f64(), Some(t.j1_delay));

@@ -37,4 +37,4 @@ pub use poincare::{
     hyperplane_section, stroboscopic_section, stroboscopic_section_interruptible, Hyperplane,
     HyperplaneSection, SectionSettings, StroboscopicSection,
 };
-pub use tracking::{tracking_indicators, TrackingIndicators};
+pub use tracking::{tracking_indicators, TrackingAccumulator, TrackingIndicators};

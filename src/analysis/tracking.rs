@@ -72,7 +72,7 @@ fn fail(reason: String) -> Error {
 /// uniform `times`, with the delay searched over `|s| ≤ max_lag` (for a
 /// periodically forced run, half the forcing period: the correlation of
 /// periodic signals repeats with their period), and at most a quarter of
-/// the samples.
+/// the samples. The samples in memory fed to a [`TrackingAccumulator`].
 ///
 /// # Errors
 /// [`Error::Analysis`] for fewer than 3 samples, slices of different lengths,
@@ -107,89 +107,331 @@ pub fn tracking_indicators(
     if let Some(k) = (0..n).find(|&k| !(command[k].is_finite() && response[k].is_finite())) {
         return Err(fail(format!("non-finite sample at tau = {}", times[k])));
     }
-    let lags = ((max_lag / dt).floor() as usize).min((n - 1) / 4);
-    if !(max_lag >= dt) || lags == 0 {
-        return Err(fail(format!(
-            "the delay search range {max_lag} must be at least one sampling interval {dt}"
-        )));
+    let mut acc = TrackingAccumulator::new(times[0], times[n - 1], n, coordinate, max_lag)?;
+    loop {
+        for k in 0..n {
+            acc.push(times[k], command[k], response[k])?;
+        }
+        if let Some(indicators) = acc.finish_pass()? {
+            return Ok(indicators);
+        }
     }
-    let (error_rms, error_peak) = rms_and_peak(times, |k| match coordinate {
-        Coordinate::Angle => angle_difference(response[k], command[k]),
-        Coordinate::Length => response[k] - command[k],
-    });
-    let (command_rms, command_peak) = rms_and_peak(times, |k| match coordinate {
-        Coordinate::Angle => wrap_angle(command[k]),
-        Coordinate::Length => command[k],
-    });
-    if command_rms == 0.0 || command_peak == 0.0 {
-        return Err(fail("the command is identically zero".into()));
-    }
-    Ok(TrackingIndicators {
-        j1_delay: tracking_delay(command, response, coordinate, lags) * dt,
-        j2_rms: 100.0 * error_rms / command_rms,
-        j3_peak: 100.0 * error_peak / command_peak,
-    })
 }
 
-/// `(RMS, max |·|)` of the samples `value(k)` at `times`: `RMS² = (1/T) ∫ v² dt`
-/// by the trapezoid rule.
-fn rms_and_peak(times: &[f64], value: impl Fn(usize) -> f64) -> (f64, f64) {
-    let (mut integral, mut peak) = (0.0, 0.0_f64);
-    let mut previous = value(0);
-    peak = peak.max(previous.abs());
-    for k in 1..times.len() {
-        let v = value(k);
-        integral += 0.5 * (times[k] - times[k - 1]) * (previous * previous + v * v);
-        peak = peak.max(v.abs());
-        previous = v;
-    }
-    let span = times[times.len() - 1] - times[0];
-    ((integral / span).sqrt(), peak)
+/// J1–J3 accumulated sample by sample, in memory independent of the number
+/// of samples: the RMS integrals and peaks on the fly, the correlations of
+/// J1 as one running sum per lag over a ring of the last `2L + 1` samples.
+/// The arithmetic is that of the samples in memory, term for term, so the
+/// indicators are bit-identical to [`tracking_indicators`] on the same samples.
+///
+/// Use: [`push`](TrackingAccumulator::push) every sample of the uniform grid
+/// in order, then [`finish_pass`](TrackingAccumulator::finish_pass). For a
+/// length the indicators come out of that one pass. For an angle the
+/// circular correlations are **screened**: with the identity
+/// `cos(p − c) = cos p cos c + sin p sin c` every lag costs multiply-adds of
+/// precomputed sines and cosines instead of `N` cosines, and only the lags
+/// whose screened value is within `2B` of the screened maximum, and their
+/// neighbours, are evaluated exactly. `B` bounds `|screened − exact|`: the
+/// rounding of `p − c` (`ε max|θ|` per term), a few ulps per term from the
+/// products, and the summation error of a mean of `N` terms of modulus ≤ 1
+/// (`N ε`, any summation order; Higham, *Accuracy and Stability of
+/// Numerical Algorithms*, 2nd ed., Eq. 4.4). The argmax and its neighbours,
+/// hence J1, are therefore those of the exact evaluation at every lag. Those
+/// few lags are known only once every sample is in: `finish_pass` then
+/// returns `None`, and the same samples are pushed once more (a
+/// deterministic integration run again), summing their exact cosines.
+#[derive(Debug, Clone)]
+pub struct TrackingAccumulator {
+    t0: f64,
+    dt: f64,
+    samples: usize,
+    coordinate: Coordinate,
+    lags: usize,
+    /// Samples pushed in this pass.
+    seen: usize,
+    error: RmsPeak,
+    command_norm: RmsPeak,
+    /// The last `2L + 1` samples, at `index mod (2L + 1)`.
+    ring_command: Vec<f64>,
+    ring_response: Vec<f64>,
+    /// `(cos, sin)` of the ring's responses (angles).
+    ring_trig: Vec<(f64, f64)>,
+    /// Per lag `−L..=L`: `(Σ c p, Σ c², Σ p², −)` for a length, the four
+    /// partial sums of the screen for an angle.
+    sums: Vec<[f64; 4]>,
+    /// `max |x|` over both signals (the screen's rounding bound).
+    largest: f64,
+    /// The second pass of an angle: the lags evaluated exactly, with their
+    /// running sums of `cos(p_{i+k} − c_i)`, and the screened values.
+    exact: Option<(Vec<(usize, f64)>, Vec<f64>)>,
+    /// The J2 and J3 of the first pass.
+    errors: Option<(f64, f64)>,
 }
 
-/// The lag, in samples and with a sub-sample fraction, that maximises the
-/// normalised correlation over a fixed window of the command,
-/// `ρ(k) = Σ_i c_i p_{i+k} / √(Σ_i c_i² Σ_i p_{i+k}²)`, `i ∈ [L, N − L)`,
-/// for `|k| ≤ L = lags` (for angles the mean of `cos(p_{i+k} − c_i)`); see
-/// the module docs for the interpolation.
-fn tracking_delay(command: &[f64], response: &[f64], coordinate: Coordinate, lags: usize) -> f64 {
-    let window = lags..command.len() - lags;
-    let correlation = |k: isize| {
-        let shifted = |i: usize| response[(i as isize + k) as usize];
-        match coordinate {
-            Coordinate::Angle => {
-                let sum: f64 = window
-                    .clone()
-                    .map(|i| (shifted(i) - command[i]).cos())
-                    .sum();
-                sum / window.len() as f64
+/// `(RMS, max |·|)` of a uniform series: `RMS² = (1/T) ∫ v² dt` by the trapezoid rule.
+#[derive(Debug, Clone, Default)]
+struct RmsPeak {
+    previous: Option<(f64, f64)>,
+    integral: f64,
+    peak: f64,
+}
+
+impl RmsPeak {
+    fn push(&mut self, t: f64, v: f64) {
+        if let Some((t_prev, v_prev)) = self.previous {
+            self.integral += 0.5 * (t - t_prev) * (v_prev * v_prev + v * v);
+        }
+        self.peak = self.peak.max(v.abs());
+        self.previous = Some((t, v));
+    }
+
+    fn rms(&self, span: f64) -> f64 {
+        (self.integral / span).sqrt()
+    }
+}
+
+impl TrackingAccumulator {
+    /// For `samples` samples on the uniform grid from `t0` to `t_last`, the
+    /// delay searched over `|s| ≤ max_lag` and at most a quarter of the samples.
+    ///
+    /// # Errors
+    /// [`Error::Analysis`] for fewer than 3 samples, a grid that does not
+    /// increase, or a `max_lag` shorter than one sampling interval.
+    pub fn new(
+        t0: f64,
+        t_last: f64,
+        samples: usize,
+        coordinate: Coordinate,
+        max_lag: f64,
+    ) -> Result<Self> {
+        if samples < 3 {
+            return Err(fail(format!(
+                "expected at least 3 samples and equal lengths, got {samples} times, {samples} command and {samples} response samples"
+            )));
+        }
+        let dt = (t_last - t0) / (samples - 1) as f64;
+        if !(dt > 0.0 && dt.is_finite()) {
+            return Err(fail(format!("times must increase, got step {dt}")));
+        }
+        let lags = ((max_lag / dt).floor() as usize).min((samples - 1) / 4);
+        if !(max_lag >= dt) || lags == 0 {
+            return Err(fail(format!(
+                "the delay search range {max_lag} must be at least one sampling interval {dt}"
+            )));
+        }
+        let width = 2 * lags + 1;
+        Ok(TrackingAccumulator {
+            t0,
+            dt,
+            samples,
+            coordinate,
+            lags,
+            seen: 0,
+            error: RmsPeak::default(),
+            command_norm: RmsPeak::default(),
+            ring_command: vec![0.0; width],
+            ring_response: vec![0.0; width],
+            ring_trig: vec![(0.0, 0.0); width],
+            sums: vec![[0.0; 4]; width],
+            largest: 0.0,
+            exact: None,
+            errors: None,
+        })
+    }
+
+    /// The next sample `(t, command, response)` of the grid.
+    ///
+    /// # Errors
+    /// [`Error::Analysis`] for a time off the uniform grid, a non-finite
+    /// sample, or more samples than announced.
+    pub fn push(&mut self, t: f64, command: f64, response: f64) -> Result<()> {
+        let k = self.seen;
+        if k >= self.samples {
+            return Err(fail(format!(
+                "more than the {} samples announced",
+                self.samples
+            )));
+        }
+        if (t - (self.t0 + k as f64 * self.dt)).abs() > 1e-6 * self.dt {
+            return Err(fail(format!(
+                "times must be uniform (step {}); sample {k} is at {t}",
+                self.dt
+            )));
+        }
+        if !(command.is_finite() && response.is_finite()) {
+            return Err(fail(format!("non-finite sample at tau = {t}")));
+        }
+        self.seen += 1;
+        let width = 2 * self.lags + 1;
+        let slot = k % width;
+        self.ring_command[slot] = command;
+        self.ring_response[slot] = response;
+        if self.exact.is_none() {
+            let (e, c) = match self.coordinate {
+                Coordinate::Angle => (angle_difference(response, command), wrap_angle(command)),
+                Coordinate::Length => (response - command, command),
+            };
+            self.error.push(t, e);
+            self.command_norm.push(t, c);
+            if self.coordinate == Coordinate::Angle {
+                self.ring_trig[slot] = (response.cos(), response.sin());
+                self.largest = self.largest.max(command.abs()).max(response.abs());
             }
-            Coordinate::Length => {
-                let (mut cp, mut cc, mut pp) = (0.0, 0.0, 0.0);
-                for i in window.clone() {
-                    let (c, p) = (command[i], shifted(i));
-                    cp += c * p;
-                    cc += c * c;
-                    pp += p * p;
+        }
+        // The window's sample i = k − L, once the ring holds i − L ..= i + L.
+        if k < 2 * self.lags {
+            return Ok(());
+        }
+        let i = k - self.lags;
+        let oldest = (k + 1) % width;
+        let c = self.ring_command[i % width];
+        let at = |lag: usize| (oldest + lag) % width;
+        match (&mut self.exact, self.coordinate) {
+            (Some((lags, _)), _) => {
+                for (lag, sum) in lags.iter_mut() {
+                    *sum += (self.ring_response[at(*lag)] - c).cos();
                 }
-                if cc == 0.0 || pp == 0.0 {
-                    0.0
-                } else {
-                    cp / (cc * pp).sqrt()
+            }
+            (None, Coordinate::Length) => {
+                for (lag, s) in self.sums.iter_mut().enumerate() {
+                    let p = self.ring_response[at(lag)];
+                    s[0] += c * p;
+                    s[1] += c * c;
+                    s[2] += p * p;
+                }
+            }
+            (None, Coordinate::Angle) => {
+                // Four partial sums, as the screen's rounding bound assumes.
+                let (a, b) = (c.cos(), c.sin());
+                let part = (i - self.lags) % 4;
+                for (lag, s) in self.sums.iter_mut().enumerate() {
+                    let (cp, sp) = self.ring_trig[at(lag)];
+                    s[part] += a * cp + b * sp;
                 }
             }
         }
-    };
-    let lags = lags as isize;
-    let values: Vec<f64> = match coordinate {
-        Coordinate::Angle => screened_circular(command, response, lags, &correlation),
-        Coordinate::Length => (-lags..=lags).map(correlation).collect(),
-    };
-    let best = values
+        Ok(())
+    }
+
+    /// Close a pass over the samples: the indicators, or `None` when the
+    /// same samples must be pushed once more (an angle's exact correlations).
+    ///
+    /// # Errors
+    /// [`Error::Analysis`] for fewer samples than announced, or a zero
+    /// command (nothing to normalise by).
+    pub fn finish_pass(&mut self) -> Result<Option<TrackingIndicators>> {
+        if self.seen != self.samples {
+            return Err(fail(format!(
+                "expected {} samples, got {}",
+                self.samples, self.seen
+            )));
+        }
+        self.seen = 0;
+        let window = (self.samples - 2 * self.lags) as f64;
+        if self.errors.is_none() {
+            let span = self.span();
+            let (error_rms, error_peak) = (self.error.rms(span), self.error.peak);
+            let (command_rms, command_peak) = (self.command_norm.rms(span), self.command_norm.peak);
+            if command_rms == 0.0 || command_peak == 0.0 {
+                return Err(fail("the command is identically zero".into()));
+            }
+            self.errors = Some((
+                100.0 * error_rms / command_rms,
+                100.0 * error_peak / command_peak,
+            ));
+            if self.coordinate == Coordinate::Length {
+                let values: Vec<f64> = self
+                    .sums
+                    .iter()
+                    .map(|&[cp, cc, pp, _]| {
+                        if cc == 0.0 || pp == 0.0 {
+                            0.0
+                        } else {
+                            cp / (cc * pp).sqrt()
+                        }
+                    })
+                    .collect();
+                return Ok(Some(self.indicators(&values)));
+            }
+            // The screen: the lags within 2B of its maximum and each one's
+            // neighbours, evaluated exactly in a second pass (the best of
+            // them is known only then).
+            let screened: Vec<f64> = self
+                .sums
+                .iter()
+                .map(|acc| (acc[0] + acc[1] + acc[2] + acc[3]) / window)
+                .collect();
+            let bound = 4.0 * f64::EPSILON * (self.largest + window + 8.0);
+            let top = screened.iter().fold(f64::NEG_INFINITY, |m, &v| m.max(v));
+            let mut wanted = vec![false; screened.len()];
+            for i in (0..screened.len()).filter(|&i| screened[i] >= top - 2.0 * bound) {
+                for j in [i.wrapping_sub(1), i, i + 1] {
+                    if j < wanted.len() {
+                        wanted[j] = true;
+                    }
+                }
+            }
+            let exact = (0..wanted.len())
+                .filter(|&i| wanted[i])
+                .map(|i| (i, 0.0))
+                .collect();
+            self.exact = Some((exact, screened));
+            return Ok(None);
+        }
+        let Some((exact, screened)) = self.exact.take() else {
+            return Err(fail("no pass left to finish".into()));
+        };
+        let bound = 4.0 * f64::EPSILON * (self.largest + window + 8.0);
+        let top = screened.iter().fold(f64::NEG_INFINITY, |m, &v| m.max(v));
+        let value = |i: usize| {
+            exact
+                .iter()
+                .find(|(lag, _)| *lag == i)
+                .map_or(f64::NEG_INFINITY, |(_, sum)| sum / window)
+        };
+        let mut values = vec![f64::NEG_INFINITY; screened.len()];
+        for i in (0..screened.len()).filter(|&i| screened[i] >= top - 2.0 * bound) {
+            values[i] = value(i);
+        }
+        let best = best_index(&values);
+        for i in [best.wrapping_sub(1), best + 1] {
+            if i < values.len() && values[i] == f64::NEG_INFINITY {
+                values[i] = value(i);
+            }
+        }
+        Ok(Some(self.indicators(&values)))
+    }
+
+    fn span(&self) -> f64 {
+        self.error
+            .previous
+            .map_or(0.0, |(t_last, _)| t_last - self.t0)
+    }
+
+    fn indicators(&self, values: &[f64]) -> TrackingIndicators {
+        let (j2_rms, j3_peak) = self.errors.unwrap_or((f64::NAN, f64::NAN));
+        TrackingIndicators {
+            j1_delay: peak_lag(values, self.lags) * self.dt,
+            j2_rms,
+            j3_peak,
+        }
+    }
+}
+
+/// The first index of the largest value.
+fn best_index(values: &[f64]) -> usize {
+    values
         .iter()
         .enumerate()
-        .fold(0, |b, (i, &v)| if v > values[b] { i } else { b });
-    let lag = best as isize - lags;
+        .fold(0, |b, (i, &v)| if v > values[b] { i } else { b })
+}
+
+/// The lag, in samples and with a sub-sample fraction, of the largest of the
+/// correlations `values` at the lags `−L..=L` (see the module docs for the
+/// interpolation).
+fn peak_lag(values: &[f64], lags: usize) -> f64 {
+    let best = best_index(values);
+    let lag = best as isize - lags as isize;
     if best == 0 || best + 1 == values.len() {
         // The peak is on the edge of the range: no neighbour beyond it.
         return lag as f64;
@@ -201,72 +443,6 @@ fn tracking_delay(command: &[f64], response: &[f64], coordinate: Coordinate, lag
     } else {
         lag as f64
     }
-}
-
-/// The circular correlations of [`tracking_delay`] at the lags `−L..=L`,
-/// exact (`correlation(k)`, `N` cosines each) where the result depends on
-/// them and `−∞` elsewhere: the lags are screened with the identity
-/// `cos(p − c) = cos p cos c + sin p sin c` from `4N` precomputed sines and
-/// cosines, and only the lags whose screened value is within `2B` of the
-/// screened maximum, and their neighbours, are evaluated exactly. `B` bounds
-/// `|screened − exact|`: the rounding of `p − c` (`ε max|θ|` per term), a few
-/// ulps per term from the products, and the summation error of a mean of `N`
-/// terms of modulus ≤ 1 (`N ε`, any summation order; Higham, *Accuracy and
-/// Stability of Numerical Algorithms*, 2nd ed., Eq. 4.4). The argmax and its
-/// neighbours, hence J1, are therefore those of the exact evaluation at every
-/// lag, at `O(N L)` multiply-adds instead of `O(N L)` cosines.
-fn screened_circular(
-    command: &[f64],
-    response: &[f64],
-    lags: isize,
-    correlation: &dyn Fn(isize) -> f64,
-) -> Vec<f64> {
-    let n = command.len();
-    let window = lags as usize..n - lags as usize;
-    let (cos_c, sin_c): (Vec<f64>, Vec<f64>) = command[window.clone()]
-        .iter()
-        .map(|c| (c.cos(), c.sin()))
-        .unzip();
-    let (cos_p, sin_p): (Vec<f64>, Vec<f64>) = response.iter().map(|p| (p.cos(), p.sin())).unzip();
-    let len = window.len();
-    let screened: Vec<f64> = (-lags..=lags)
-        .map(|k| {
-            let start = (window.start as isize + k) as usize;
-            let (cp, sp) = (&cos_p[start..start + len], &sin_p[start..start + len]);
-            // Four partial sums: the screen's rounding is bounded for any order.
-            let mut acc = [0.0_f64; 4];
-            for (j, ((a, b), (c, d))) in cos_c.iter().zip(&sin_c).zip(cp.iter().zip(sp)).enumerate()
-            {
-                acc[j % 4] += a * c + b * d;
-            }
-            (acc[0] + acc[1] + acc[2] + acc[3]) / len as f64
-        })
-        .collect();
-    let largest = command
-        .iter()
-        .chain(response)
-        .fold(0.0_f64, |m, x| m.max(x.abs()));
-    let bound = 4.0 * f64::EPSILON * (largest + len as f64 + 8.0);
-    let top = screened.iter().fold(f64::NEG_INFINITY, |m, &v| m.max(v));
-    let mut values = vec![f64::NEG_INFINITY; screened.len()];
-    let exact = |i: usize, values: &mut [f64]| {
-        if values[i] == f64::NEG_INFINITY {
-            values[i] = correlation(i as isize - lags);
-        }
-    };
-    for i in (0..screened.len()).filter(|&i| screened[i] >= top - 2.0 * bound) {
-        exact(i, &mut values);
-    }
-    let best = values
-        .iter()
-        .enumerate()
-        .fold(0, |b, (i, &v)| if v > values[b] { i } else { b });
-    for i in [best.wrapping_sub(1), best + 1] {
-        if i < values.len() {
-            exact(i, &mut values);
-        }
-    }
-    values
 }
 
 #[cfg(test)]
@@ -367,7 +543,12 @@ mod tests {
                 .fold(0, |b, (i, &v)| if v > exhaustive[b] { i } else { b });
             let (m, z, p) = (exhaustive[best - 1], exhaustive[best], exhaustive[best + 1]);
             let expected = best as f64 - lags as f64 + 0.5 * (m - p) / (m - 2.0 * z + p);
-            let got = tracking_delay(&command, &response, Coordinate::Angle, lags);
+            // max_lag = 157.5 Δ: the search covers the same 157 lags.
+            let got = tracking_indicators(&times, &command, &response, Coordinate::Angle, 1.575)
+                .unwrap()
+                .j1_delay;
+            let expected =
+                expected * (times[times.len() - 1] - times[0]) / (times.len() - 1) as f64;
             assert_eq!(
                 got.to_bits(),
                 expected.to_bits(),

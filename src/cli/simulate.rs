@@ -5,11 +5,9 @@ use super::out::Output;
 use anyhow::Result;
 use clap::{Args, ValueEnum};
 use hybridsim::models::exact_delay::ExactDelayModel;
-use hybridsim::models::SplitSystem;
 use hybridsim::output::table;
-use hybridsim::study::compare::hybrid_tracking;
 use hybridsim::study::simulate::{
-    prepare, simulate_exact_delay, SimulationSettings, StreamError, Which,
+    prepare, prepare_exact_delay, SimulationSettings, StreamError, Streamed, Which,
 };
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -64,18 +62,34 @@ impl SystemChoice {
     }
 }
 
-/// `simulate --delay-model exact`: the run in memory (the method of steps
-/// keeps one delay window of history; the rows are written at the end).
+/// `simulate --delay-model exact`: streamed as the ODE run is (the method
+/// of steps keeps one delay window of history; rows are written as they are
+/// computed).
 fn run_exact_delay(a: &SimulateArgs, choice: super::args::ModelChoice) -> Result<()> {
-    let settings = SimulationSettings {
+    let settings = settings_of(a);
+    let which = a.system.which();
+    check_tracking(a, which)?;
+    super::out::check(a.out.as_deref())?;
+    let interrupt = interrupt_on_ctrl_c();
+    with_model!(choice, p => {
+        let prepared = prepare_exact_delay(p, which, &settings)?;
+        write_streamed(a, &prepared, &interrupt)?;
+    });
+    Ok(())
+}
+
+fn settings_of(a: &SimulateArgs) -> SimulationSettings {
+    SimulationSettings {
         t_start: 0.0,
         t_end: a.t_end,
         dt_out: a.dt_out,
         solver: a.solver.solver(),
         tolerances: a.solver.tolerances(),
         initial: a.initial.initial_state(),
-    };
-    let which = a.system.which();
+    }
+}
+
+fn check_tracking(a: &SimulateArgs, which: Which) -> Result<()> {
     if a.tracking && !which.hybrid() {
         anyhow::bail!(hybridsim::Error::invalid(
             "--tracking",
@@ -83,33 +97,54 @@ fn run_exact_delay(a: &SimulateArgs, choice: super::args::ModelChoice) -> Result
             "a run that includes the hybrid (--system hybrid or both): J1–J3 are the hybrid's",
         ));
     }
-    super::out::check(a.out.as_deref())?;
-    with_model!(choice, p => {
-        let sim = simulate_exact_delay(p, which, &settings, None)?;
-        let mut bytes = Vec::new();
-        match a.format {
-            Format::Csv => table::write_csv(&sim, &mut bytes)?,
-            Format::Json => {
-                bytes = serde_json::to_vec_pretty(&table::to_json(&sim))?;
-                bytes.push(b'\n');
-            }
-        }
-        Output::open(a.out.as_deref())?.write_and_finish(&bytes)?;
-        if a.tracking {
-            if let Some(h) = &sim.hybrid {
-                let mut trajectory = h.trajectory.clone();
-                let uniform = settings.uniform_len();
-                trajectory.t.truncate(uniform);
-                trajectory.y.truncate(uniform * trajectory.dim);
-                let t = hybrid_tracking(&trajectory, &p.layout(), p.forcing_frequency())?;
+    Ok(())
+}
+
+/// Ctrl-C stops at the next step: a file's temporary is removed, the old file kept.
+fn interrupt_on_ctrl_c() -> Arc<AtomicBool> {
+    let interrupt = Arc::new(AtomicBool::new(false));
+    let flag = Arc::clone(&interrupt);
+    let _ = ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst));
+    interrupt
+}
+
+/// Write the rows as they are computed (the output path checked first),
+/// then the tracking indicators if asked for.
+fn write_streamed(
+    a: &SimulateArgs,
+    prepared: &impl Streamed,
+    interrupt: &AtomicBool,
+) -> Result<()> {
+    let mut out = Output::open(a.out.as_deref())?;
+    let result = match a.format {
+        Format::Csv => table::stream_csv(prepared, out.writer(), Some(interrupt)),
+        Format::Json => table::stream_json(
+            prepared,
+            out.writer(),
+            Some(interrupt),
+            table::JSON_IN_MEMORY_NUMBERS,
+        ),
+    };
+    match result {
+        Ok(()) => {
+            out.finish()?;
+            if a.tracking {
+                let t = prepared.tracking(Some(interrupt))?;
                 super::out::note(&format!(
                     "tracking (RTHS J1–J3, tau 0..{}): j1_delay = {:.6}, j2_rms = {:.4} %, j3_peak = {:.4} %",
-                    settings.t_end, t.j1_delay, t.j2_rms, t.j3_peak
+                    a.t_end, t.j1_delay, t.j2_rms, t.j3_peak
                 ));
             }
+            Ok(())
         }
-    });
-    Ok(())
+        Err(StreamError::Write(e)) => Err(out.write_error(e)),
+        Err(StreamError::Simulation(hybridsim::Error::Interrupted)) => {
+            Err(anyhow::Error::new(hybridsim::Error::Interrupted)
+                .context("simulate stopped by Ctrl-C"))
+        }
+        Err(StreamError::Simulation(e)) => Err(e.into()),
+        Err(e) => Err(e.into()),
+    }
 }
 
 #[derive(Debug, Clone, Copy, ValueEnum)]
@@ -126,61 +161,15 @@ pub fn run(a: SimulateArgs) -> Result<()> {
         return run_exact_delay(&a, checked);
     }
     let choice = a.model.choice()?;
-    let settings = SimulationSettings {
-        t_start: 0.0,
-        t_end: a.t_end,
-        dt_out: a.dt_out,
-        solver: a.solver.solver(),
-        tolerances: a.solver.tolerances(),
-        initial: a.initial.initial_state(),
-    };
+    let settings = settings_of(&a);
     let which = a.system.which();
-    if a.tracking && !which.hybrid() {
-        anyhow::bail!(hybridsim::Error::invalid(
-            "--tracking",
-            "with --system reference",
-            "a run that includes the hybrid (--system hybrid or both): J1–J3 are the hybrid's",
-        ));
-    }
-    // Ctrl-C stops at the next step: a file's temporary is removed, the old file kept.
-    let interrupt = Arc::new(AtomicBool::new(false));
-    {
-        let flag = Arc::clone(&interrupt);
-        let _ = ctrlc::set_handler(move || flag.store(true, Ordering::SeqCst));
-    }
+    check_tracking(&a, which)?;
+    let interrupt = interrupt_on_ctrl_c();
     with_model!(choice, p => {
         // Input errors first, then the output path, then the run: rows are
         // written as they are computed.
         let prepared = prepare(p, which, &settings)?;
-        let mut out = Output::open(a.out.as_deref())?;
-        let result = match a.format {
-            Format::Csv => table::stream_csv(&prepared, out.writer(), Some(&interrupt)),
-            Format::Json => table::stream_json(
-                &prepared,
-                out.writer(),
-                Some(&interrupt),
-                table::JSON_IN_MEMORY_NUMBERS,
-            ),
-        };
-        match result {
-            Ok(()) => {
-                out.finish()?;
-                if a.tracking {
-                    let t = prepared.tracking(Some(&interrupt))?;
-                    super::out::note(&format!(
-                        "tracking (RTHS J1–J3, tau 0..{}): j1_delay = {:.6}, j2_rms = {:.4} %, j3_peak = {:.4} %",
-                        settings.t_end, t.j1_delay, t.j2_rms, t.j3_peak
-                    ));
-                }
-            }
-            Err(StreamError::Write(e)) => return Err(out.write_error(e)),
-            Err(StreamError::Simulation(hybridsim::Error::Interrupted)) => {
-                return Err(anyhow::Error::new(hybridsim::Error::Interrupted)
-                    .context("simulate stopped by Ctrl-C"))
-            }
-            Err(StreamError::Simulation(e)) => return Err(e.into()),
-            Err(e) => return Err(e.into()),
-        }
+        write_streamed(&a, &prepared, &interrupt)?;
     });
     Ok(())
 }

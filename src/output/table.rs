@@ -2,9 +2,10 @@
 //! [`to_json`]) or streamed as they are computed ([`stream_csv`],
 //! [`stream_json`]) — the same bytes either way.
 
-use crate::models::{ParameterSet, SplitSystem};
+use crate::integrate::StepStats;
+use crate::models::ParameterSet;
 use crate::study::simulate::{
-    NamedTrajectory, Prepared, Simulation, SimulationSettings, StreamError, Which,
+    Chunk, NamedTrajectory, RunError, Simulation, SimulationSettings, StreamError, Streamed, Which,
 };
 use serde::Serialize;
 use serde_json::{json, Map, Value};
@@ -106,32 +107,30 @@ pub fn write_csv<M: ParameterSet>(sim: &Simulation<M>, out: &mut dyn Write) -> i
 /// [`StreamError::Simulation`] for a failed integration (rows of the chunks
 /// before it are written) or [`crate::Error::Interrupted`];
 /// [`StreamError::Write`] for I/O errors of `out`.
-pub fn stream_csv<M: SplitSystem>(
-    run: &Prepared<M>,
+pub fn stream_csv<R: Streamed>(
+    run: &R,
     out: &mut dyn Write,
     interrupt: Option<&AtomicBool>,
 ) -> Result<(), StreamError> {
     let mut parts = Vec::new();
-    if let Some(p) = &run.reference {
-        parts.push(CsvPart {
-            name: "reference",
-            columns: &p.columns,
-            initial_state: &p.initial_state,
-        });
+    for (name, part) in [
+        ("reference", run.reference_part()),
+        ("hybrid", run.hybrid_part()),
+    ] {
+        if let Some((columns, initial_state)) = part {
+            parts.push(CsvPart {
+                name,
+                columns,
+                initial_state,
+            });
+        }
     }
-    if let Some(p) = &run.hybrid {
-        parts.push(CsvPart {
-            name: "hybrid",
-            columns: &p.columns,
-            initial_state: &p.initial_state,
-        });
-    }
-    write_csv_header(out, &run.parameters.describe(" "), &run.settings, &parts)
+    write_csv_header(out, &run.parameters().describe(" "), run.settings(), &parts)
         .map_err(StreamError::Write)?;
-    let n_ref = run.reference.as_ref().map_or(0, |p| p.initial_state.len());
-    let n_hyb = run.hybrid.as_ref().map_or(0, |p| p.initial_state.len());
+    let n_ref = run.reference_part().map_or(0, |(_, y0)| y0.len());
+    let n_hyb = run.hybrid_part().map_or(0, |(_, y0)| y0.len());
     let mut line = String::new();
-    run.run(Which::Both, interrupt, |chunk| {
+    stream(run, Which::Both, interrupt, &mut |chunk| {
         for (k, &tau) in chunk.times.iter().enumerate() {
             let r = &chunk.reference[k * n_ref..(k + 1) * n_ref];
             let h = &chunk.hybrid[k * n_hyb..(k + 1) * n_hyb];
@@ -141,6 +140,20 @@ pub fn stream_csv<M: SplitSystem>(
         Ok(())
     })?;
     Ok(())
+}
+
+/// [`Streamed::run_chunks`] with a consumer that writes.
+fn stream<R: Streamed>(
+    run: &R,
+    which: Which,
+    interrupt: Option<&AtomicBool>,
+    consume: &mut dyn FnMut(Chunk<'_>) -> io::Result<()>,
+) -> Result<(Option<StepStats>, Option<StepStats>), StreamError> {
+    run.run_chunks(which, interrupt, consume)
+        .map_err(|e| match e {
+            RunError::Simulation(e) => StreamError::Simulation(e),
+            RunError::Consumer(e) => StreamError::Write(e),
+        })
 }
 
 fn fmt_list(v: &[f64]) -> String {
@@ -188,16 +201,16 @@ pub const JSON_IN_MEMORY_NUMBERS: usize = 1 << 18;
 ///
 /// # Errors
 /// As [`stream_csv`].
-pub fn stream_json<M: SplitSystem + Copy>(
-    run: &Prepared<M>,
+pub fn stream_json<R: Streamed>(
+    run: &R,
     out: &mut dyn Write,
     interrupt: Option<&AtomicBool>,
     in_memory_numbers: usize,
 ) -> Result<(), StreamError> {
     let width = 1
-        + run.reference.as_ref().map_or(0, |p| p.columns.len())
-        + run.hybrid.as_ref().map_or(0, |p| p.columns.len());
-    if run.settings.output_len().saturating_mul(width) <= in_memory_numbers {
+        + run.reference_part().map_or(0, |(c, _)| c.len())
+        + run.hybrid_part().map_or(0, |(c, _)| c.len());
+    if run.settings().output_len().saturating_mul(width) <= in_memory_numbers {
         let sim = run.collect(interrupt)?;
         put(out, &to_json(&sim)).map_err(StreamError::Write)?;
         return out.write_all(b"\n").map_err(StreamError::Write);
@@ -209,8 +222,8 @@ pub fn stream_json<M: SplitSystem + Copy>(
     raw(out, b"{")?;
     for key in ["hybrid", "parameters", "reference", "settings"] {
         let which = match key {
-            "hybrid" if run.hybrid.is_some() => Some(Which::Hybrid),
-            "reference" if run.reference.is_some() => Some(Which::Reference),
+            "hybrid" if run.hybrid_part().is_some() => Some(Which::Hybrid),
+            "reference" if run.reference_part().is_some() => Some(Which::Reference),
             "hybrid" | "reference" => continue,
             _ => None,
         };
@@ -220,8 +233,8 @@ pub fn stream_json<M: SplitSystem + Copy>(
         put_w(out, &Value::from(key))?;
         raw(out, b":")?;
         match (key, which) {
-            ("parameters", _) => put_w(out, &json!(run.parameters))?,
-            ("settings", _) => put_w(out, &json!(run.settings))?,
+            ("parameters", _) => put_w(out, &json!(run.parameters()))?,
+            ("settings", _) => put_w(out, &json!(run.settings()))?,
             (_, Some(which)) => stream_system_json(run, which, out, interrupt)?,
             _ => {}
         }
@@ -239,18 +252,15 @@ enum Field {
 }
 
 /// One system's object of [`stream_json`], one integration per state variable.
-fn stream_system_json<M: SplitSystem>(
-    run: &Prepared<M>,
+fn stream_system_json<R: Streamed>(
+    run: &R,
     which: Which,
     out: &mut dyn Write,
     interrupt: Option<&AtomicBool>,
 ) -> Result<(), StreamError> {
     let (columns, initial_state) = match which {
-        Which::Hybrid => run.hybrid.as_ref().map(|p| (&p.columns, &p.initial_state)),
-        _ => run
-            .reference
-            .as_ref()
-            .map(|p| (&p.columns, &p.initial_state)),
+        Which::Hybrid => run.hybrid_part(),
+        _ => run.reference_part(),
     }
     .ok_or_else(|| StreamError::Write(io::Error::other("system not prepared")))?;
     let dim = initial_state.len();
@@ -280,24 +290,24 @@ fn stream_system_json<M: SplitSystem>(
             Field::InitialState => put(out, &json!(initial_state)).map_err(w)?,
             Field::Stats => {
                 if stats.is_none() {
-                    stats = pick(run.run(which, interrupt, |_| Ok(()))?);
+                    stats = pick(stream(run, which, interrupt, &mut |_| Ok(()))?);
                 }
                 put(out, &json!(stats.unwrap_or_default())).map_err(w)?;
             }
             Field::Tau => {
                 out.write_all(b"[").map_err(w)?;
-                for k in 0..run.settings.output_len() {
+                for k in 0..run.settings().output_len() {
                     if k > 0 {
                         out.write_all(b",").map_err(w)?;
                     }
-                    put(out, &Value::from(run.settings.output_time(k))).map_err(w)?;
+                    put(out, &Value::from(run.settings().output_time(k))).map_err(w)?;
                 }
                 out.write_all(b"]").map_err(w)?;
             }
             Field::Column(c) => {
                 out.write_all(b"[").map_err(w)?;
                 let mut first = true;
-                let done = run.run(which, interrupt, |chunk| {
+                let done = stream(run, which, interrupt, &mut |chunk| {
                     let states = match which {
                         Which::Hybrid => chunk.hybrid,
                         _ => chunk.reference,

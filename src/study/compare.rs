@@ -3,7 +3,6 @@
 //! Poincaré sections, L2 errors, relative errors (Eqs. 31–33) and the
 //! three-case verdict.
 
-use crate::analysis::tracking_indicators;
 use crate::analysis::{
     classify, correlation_exponent, lyapunov_dimension_with_covariance,
     lyapunov_spectrum_with_progress, rotation, split_l2_errors, stroboscopic_section_interruptible,
@@ -11,12 +10,16 @@ use crate::analysis::{
     LyapunovSettings, LyapunovSpectrum, PeriodicComponent, RegimeKind, Rotation, SectionSettings,
     StroboscopicSection, TrackingIndicators,
 };
+use crate::analysis::{tracking_indicators, E2Accumulator, E2hAccumulator, TrackingAccumulator};
 use crate::error::{Error, Result};
 use crate::integrate::{Solver, Tolerances};
 use crate::models::exact_delay::ExactDelayModel;
 use crate::models::registry::{approx, short};
 use crate::models::{Coordinate, InterfaceError, Piece, SplitLayout, SplitSystem};
-use crate::study::simulate::{run_system, sample_exact_delay_interruptible, InitialState};
+use crate::study::simulate::{
+    run_system, sample_exact_delay_interruptible, with_exact_delay, GridRun, InitialState,
+    CHUNK_TIMES,
+};
 use crate::system::System;
 use serde::{Deserialize, Serialize};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -518,7 +521,9 @@ fn extended_with_covariance(l: &LyapunovSpectrum) -> (Vec<f64>, Vec<Vec<f64>>) {
     (exponents, covariance)
 }
 
-/// `E2(τ)` and `E2h(τ)` on a uniform grid from 0 to `l2_time` (Eqs. 27, 34).
+/// `E2(τ)` and `E2h(τ)` on a uniform grid from 0 to `l2_time` (Eqs. 27, 34),
+/// every sample of the series in memory (see [`l2_errors_and_tracking`] for
+/// the values at `l2_time` in memory independent of the horizon).
 ///
 /// # Errors
 /// Integration failures.
@@ -529,28 +534,10 @@ pub fn l2_errors<M: SplitSystem>(
     crate::analysis::L2ErrorSeries,
     crate::analysis::L2ErrorSeries,
 )> {
-    l2_errors_and_tracking(parameters, settings).map(|(e2, e2h, _)| (e2, e2h))
-}
-
-/// [`l2_errors`] and, from the same hybrid samples, the RTHS tracking
-/// indicators J1–J3 of the physical piece following the computed one
-/// ([`tracking_indicators`], delay searched within half a forcing period).
-///
-/// # Errors
-/// Integration failures; [`Error::Analysis`] from the indicators.
-pub fn l2_errors_and_tracking<M: SplitSystem>(
-    parameters: &M,
-    settings: &CompareSettings,
-) -> Result<(
-    crate::analysis::L2ErrorSeries,
-    crate::analysis::L2ErrorSeries,
-    TrackingIndicators,
-)> {
     let reference = parameters.reference()?;
     let hybrid = parameters.hybrid()?;
-    let count = (settings.l2_time / settings.l2_dt).round() as usize;
-    let times: Vec<f64> = (0..=count)
-        .map(|k| settings.l2_time * k as f64 / count as f64)
+    let times: Vec<f64> = (0..=l2_count(settings))
+        .map(|k| l2_time_at(settings, k))
         .collect();
     let (r, h) = rayon::join(
         || {
@@ -573,10 +560,214 @@ pub fn l2_errors_and_tracking<M: SplitSystem>(
         },
     );
     let (r, h) = (r?, h?);
-    let layout = parameters.layout();
-    let (e2, e2h) = split_l2_errors(&times, (&r.y, r.dim), (&h.y, h.dim), &layout)?;
-    let tracking = hybrid_tracking(&h, &layout, parameters.forcing_frequency())?;
-    Ok((e2, e2h, tracking))
+    split_l2_errors(&times, (&r.y, r.dim), (&h.y, h.dim), &parameters.layout())
+}
+
+/// Intervals of the L2 grid, `round(l2_time / l2_dt)`.
+fn l2_count(settings: &CompareSettings) -> usize {
+    (settings.l2_time / settings.l2_dt).round() as usize
+}
+
+/// Time `k` of the L2 grid, `l2_time k / count`.
+fn l2_time_at(settings: &CompareSettings, k: usize) -> f64 {
+    settings.l2_time * k as f64 / l2_count(settings) as f64
+}
+
+/// `E2(l2_time)`, `E2h(l2_time)` (Eqs. 27, 34) and, from the same hybrid
+/// samples, the RTHS tracking indicators J1–J3 of the physical piece
+/// following the computed one ([`tracking_indicators`], delay searched
+/// within half a forcing period), on the uniform grid from 0 to `l2_time`.
+///
+/// Both systems are integrated side by side through the grid a chunk of
+/// times at a time and every sample goes straight into the running
+/// quadratures ([`E2Accumulator`], [`E2hAccumulator`]) and the tracking
+/// accumulator ([`TrackingAccumulator`]): memory does not grow with
+/// `l2_time`. The samples, and the arithmetic on them, are those of the
+/// whole series ([`l2_errors`]), so the values are bit-identical to its last
+/// ones. For an angle the tracking delay needs a second pass over the
+/// hybrid's samples (see [`TrackingAccumulator`]): the hybrid is integrated
+/// once more.
+///
+/// # Errors
+/// Integration failures (the reference's first, as if the two ran apart);
+/// [`Error::Analysis`] from the errors or the indicators.
+pub fn l2_errors_and_tracking<M: SplitSystem>(
+    parameters: &M,
+    settings: &CompareSettings,
+) -> Result<(f64, f64, TrackingIndicators)> {
+    let reference = parameters.reference()?;
+    let hybrid = parameters.hybrid()?;
+    let (y_ref, y_hyb) = (
+        settings.initial.reference(),
+        settings.initial.hybrid(&hybrid)?,
+    );
+    let count = l2_count(settings);
+    let len = count + 1;
+    let t_last = l2_time_at(settings, count);
+    let grid = |system, y0: &[f64]| {
+        GridRun::new(
+            system,
+            0.0,
+            y0,
+            t_last,
+            settings.solver,
+            settings.tolerances,
+        )
+    };
+    let mut l2 = L2Tracking::new(
+        parameters.layout(),
+        parameters.forcing_frequency(),
+        t_last,
+        len,
+    );
+    let mut reference_run = GridRun::new(
+        &reference,
+        0.0,
+        &y_ref,
+        t_last,
+        settings.solver,
+        settings.tolerances,
+    )?;
+    let mut hybrid_run = grid(&hybrid, &y_hyb);
+    let (mut times, mut r_rows, mut h_rows) = (Vec::new(), Vec::new(), Vec::new());
+    let (n_ref, n_hyb) = (y_ref.len(), y_hyb.len());
+    for first in (0..len).step_by(CHUNK_TIMES) {
+        times.clear();
+        times.extend((first..len.min(first + CHUNK_TIMES)).map(|k| l2_time_at(settings, k)));
+        r_rows.clear();
+        h_rows.clear();
+        reference_run.sample(&times, &mut r_rows)?;
+        // A failed hybrid is reported once the reference has run to the
+        // end without failing (the reference's error comes first).
+        if let Ok(h) = &mut hybrid_run {
+            if let Err(e) = h.sample(&times, &mut h_rows) {
+                hybrid_run = Err(e);
+            }
+        }
+        if hybrid_run.is_ok() {
+            for (k, &t) in times.iter().enumerate() {
+                l2.push(
+                    t,
+                    &r_rows[k * n_ref..(k + 1) * n_ref],
+                    &h_rows[k * n_hyb..(k + 1) * n_hyb],
+                );
+            }
+        }
+    }
+    hybrid_run?;
+    loop {
+        if let Some(done) = l2.finish_pass()? {
+            return Ok(done);
+        }
+        let mut again = grid(&hybrid, &y_hyb)?;
+        for first in (0..len).step_by(CHUNK_TIMES) {
+            times.clear();
+            times.extend((first..len.min(first + CHUNK_TIMES)).map(|k| l2_time_at(settings, k)));
+            h_rows.clear();
+            again.sample(&times, &mut h_rows)?;
+            for (k, &t) in times.iter().enumerate() {
+                l2.push_tracking(t, &h_rows[k * n_hyb..(k + 1) * n_hyb]);
+            }
+        }
+    }
+}
+
+/// The running `E2`, `E2h` and tracking indicators of a compare run, fed
+/// one pair of samples at a time. The first error of each is kept and
+/// reported in the order the series in memory report them: `E2`, `E2h`,
+/// then the indicators.
+pub(crate) struct L2Tracking {
+    layout: SplitLayout,
+    e2: Option<E2Accumulator>,
+    e2h: Option<E2hAccumulator>,
+    tracking: Option<TrackingAccumulator>,
+    errors: [Option<Error>; 3],
+}
+
+impl L2Tracking {
+    /// For `samples` samples on the uniform grid from 0 to `t_last`.
+    pub(crate) fn new(
+        layout: SplitLayout,
+        forcing_frequency: f64,
+        t_last: f64,
+        samples: usize,
+    ) -> Self {
+        let mut errors = [None, None, None];
+        let e2 = E2Accumulator::new(layout.weights, layout.coordinate)
+            .map_err(|e| errors[0] = Some(e))
+            .ok();
+        let tracking = TrackingAccumulator::new(
+            0.0,
+            t_last,
+            samples,
+            layout.coordinate,
+            std::f64::consts::PI / forcing_frequency,
+        )
+        .map_err(|e| errors[2] = Some(e))
+        .ok();
+        L2Tracking {
+            e2,
+            e2h: Some(E2hAccumulator::new(layout.coordinate)),
+            tracking,
+            layout,
+            errors,
+        }
+    }
+
+    /// One sample of both systems at `t`.
+    pub(crate) fn push(&mut self, t: f64, reference: &[f64], hybrid: &[f64]) {
+        let l = &self.layout;
+        let pieces = [
+            hybrid[l.computed.position],
+            hybrid[l.computed.velocity],
+            hybrid[l.physical.position],
+            hybrid[l.physical.velocity],
+        ];
+        let r = [
+            reference[l.reference.position],
+            reference[l.reference.velocity],
+        ];
+        if let Some(Err(e)) = self.e2.as_mut().map(|a| a.push(t, r, pieces)) {
+            self.errors[0] = Some(e);
+            self.e2 = None;
+        }
+        if let Some(Err(e)) = self.e2h.as_mut().map(|a| a.push(t, pieces)) {
+            self.errors[1] = Some(e);
+            self.e2h = None;
+        }
+        self.push_tracking(t, hybrid);
+    }
+
+    /// One hybrid sample for the tracking indicators alone (a second pass).
+    pub(crate) fn push_tracking(&mut self, t: f64, hybrid: &[f64]) {
+        let l = &self.layout;
+        let (command, response) = (hybrid[l.computed.position], hybrid[l.physical.position]);
+        if let Some(Err(e)) = self.tracking.as_mut().map(|a| a.push(t, command, response)) {
+            self.errors[2] = Some(e);
+            self.tracking = None;
+        }
+    }
+
+    /// `(E2, E2h, J1–J3)` once every sample is in, or `None` when the
+    /// hybrid's samples must be pushed once more ([`L2Tracking::push_tracking`]).
+    ///
+    /// # Errors
+    /// The first error of `E2`, `E2h`, then the indicators.
+    pub(crate) fn finish_pass(&mut self) -> Result<Option<(f64, f64, TrackingIndicators)>> {
+        if let Some(e) = self.errors.iter_mut().find_map(Option::take) {
+            return Err(e);
+        }
+        let (Some(e2), Some(e2h), Some(tracking)) = (&self.e2, &self.e2h, &mut self.tracking)
+        else {
+            return Err(Error::Analysis {
+                analysis: "L2 error",
+                reason: "no samples".into(),
+            });
+        };
+        Ok(tracking
+            .finish_pass()?
+            .map(|t| (e2.value(), e2h.value(), t)))
+    }
 }
 
 /// J1–J3 of a sampled hybrid trajectory: the command is the computed piece's
@@ -702,15 +893,7 @@ pub fn compare<M: SplitSystem>(
     let (reference, hybrid) = (r?, h?);
     let (e2, e2h, tracking) = l2?;
     let case = ComparisonCase::of(reference.classification, hybrid.classification);
-    let (errors, errors_stderr) = comparison_errors(
-        &reference,
-        &hybrid,
-        case,
-        (
-            e2.last().unwrap_or(f64::NAN),
-            e2h.last().unwrap_or(f64::NAN),
-        ),
-    );
+    let (errors, errors_stderr) = comparison_errors(&reference, &hybrid, case, (e2, e2h));
     let verdict = case.verdict();
     let interface_error = parameters
         .interface()?
@@ -834,10 +1017,6 @@ pub fn compare_exact_delay<M: SplitSystem + ExactDelayModel>(
         t.extend((first.max(1)..=last).map(|k| k as f64 * period));
         t
     };
-    let count = (settings.l2_time / settings.l2_dt).round() as usize;
-    let l2_times: Vec<f64> = (0..=count)
-        .map(|k| settings.l2_time * k as f64 / count as f64)
-        .collect();
     let horizon = settings.t_end.min(settings.l2_time);
     if hybrid.delay() > horizon {
         return Err(Error::invalid(
@@ -905,23 +1084,10 @@ pub fn compare_exact_delay<M: SplitSystem + ExactDelayModel>(
                 },
             )
         },
-        || sample(&l2_times),
+        || exact_delay_l2(parameters, &reference, start, settings, &spectrum_failed),
     );
-    let (reference_report, lambda, section, hybrid_l2) = (r?, lambda?, section?, hybrid_l2?);
-    let reference_l2 = run_system(
-        &reference,
-        &settings.initial.reference(),
-        &l2_times,
-        settings.solver,
-        settings.tolerances,
-    )?;
-    let (e2, e2h) = split_l2_errors(
-        &l2_times,
-        (&reference_l2.y, reference_l2.dim),
-        (&hybrid_l2.y, hybrid_l2.dim),
-        &layout,
-    )?;
-    let tracking = hybrid_tracking(&hybrid_l2, &layout, parameters.forcing_frequency())?;
+    let (reference_report, lambda, section, (e2, e2h, tracking)) =
+        (r?, lambda?, section?, hybrid_l2?);
     let hybrid_report = delayed_section_report(
         &section,
         &layout,
@@ -964,8 +1130,8 @@ pub fn compare_exact_delay<M: SplitSystem + ExactDelayModel>(
         lambda1: chaotic.then(|| relative_error(q, qh)),
         lyapunov_dimension: None,
         correlation_exponent: nus.map(|((a, _), (b, _))| relative_error(a, b)),
-        e2: e2.last().unwrap_or(f64::NAN),
-        e2h: e2h.last().unwrap_or(f64::NAN),
+        e2,
+        e2h,
     };
     let errors_stderr = ComparisonErrorsStderr {
         lambda1: chaotic.then(|| relative_error_stderr(q, sq, qh, sqh)),
@@ -989,6 +1155,107 @@ pub fn compare_exact_delay<M: SplitSystem + ExactDelayModel>(
         interface_error,
         tracking,
     })
+}
+
+/// `E2`, `E2h` and J1–J3 of the exact-delay hybrid against the reference on
+/// the L2 grid, as [`l2_errors_and_tracking`] does for the ODE hybrid: the
+/// two integrated side by side a chunk of times at a time, the samples
+/// accumulated on the fly (the hybrid integrated once more for an angle's
+/// tracking delay). `stop` is checked at every output time of the hybrid.
+///
+/// # Errors
+/// Integration failures (the hybrid's first, as if the two ran apart);
+/// [`Error::Interrupted`] once `stop` is set; as [`L2Tracking::finish_pass`].
+fn exact_delay_l2<M: SplitSystem + ExactDelayModel>(
+    parameters: &M,
+    reference: &M::Reference,
+    start: (f64, f64),
+    settings: &CompareSettings,
+    stop: &AtomicBool,
+) -> Result<(f64, f64, TrackingIndicators)> {
+    let count = l2_count(settings);
+    let len = count + 1;
+    let t_last = l2_time_at(settings, count);
+    let y_ref = settings.initial.reference();
+    let mut l2 = L2Tracking::new(
+        parameters.layout(),
+        parameters.forcing_frequency(),
+        t_last,
+        len,
+    );
+    let (solver, tolerances) = (settings.solver, settings.tolerances);
+    let chunk_times = |first: usize, times: &mut Vec<f64>| {
+        times.clear();
+        times.extend((first..len.min(first + CHUNK_TIMES)).map(|k| l2_time_at(settings, k)));
+    };
+    let mut reference_failure = None;
+    with_exact_delay(
+        parameters,
+        start,
+        0.0,
+        t_last,
+        solver,
+        tolerances,
+        |hybrid| {
+            let mut reference_run =
+                GridRun::new(reference, 0.0, &y_ref, t_last, solver, tolerances)
+                    .map_err(|e| reference_failure = Some(e))
+                    .ok();
+            let (mut times, mut r_rows, mut h_rows) = (Vec::new(), Vec::new(), Vec::new());
+            for first in (0..len).step_by(CHUNK_TIMES) {
+                chunk_times(first, &mut times);
+                h_rows.clear();
+                hybrid.sample(&times, &mut h_rows, Some(stop))?;
+                // A failed reference is reported once the hybrid has run to the
+                // end without failing (the hybrid's error comes first).
+                r_rows.clear();
+                if let Some(r) = &mut reference_run {
+                    if let Err(e) = r.sample(&times, &mut r_rows) {
+                        reference_failure = Some(e);
+                        reference_run = None;
+                    }
+                }
+                if reference_failure.is_none() {
+                    for (k, &t) in times.iter().enumerate() {
+                        l2.push(
+                            t,
+                            &r_rows[k * y_ref.len()..(k + 1) * y_ref.len()],
+                            &h_rows[4 * k..4 * k + 4],
+                        );
+                    }
+                }
+            }
+            Ok(())
+        },
+    )?;
+    if let Some(e) = reference_failure {
+        return Err(e);
+    }
+    loop {
+        if let Some(done) = l2.finish_pass()? {
+            return Ok(done);
+        }
+        with_exact_delay(
+            parameters,
+            start,
+            0.0,
+            t_last,
+            solver,
+            tolerances,
+            |hybrid| {
+                let (mut times, mut h_rows) = (Vec::new(), Vec::new());
+                for first in (0..len).step_by(CHUNK_TIMES) {
+                    chunk_times(first, &mut times);
+                    h_rows.clear();
+                    hybrid.sample(&times, &mut h_rows, Some(stop))?;
+                    for (k, &t) in times.iter().enumerate() {
+                        l2.push_tracking(t, &h_rows[4 * k..4 * k + 4]);
+                    }
+                }
+                Ok(())
+            },
+        )?;
+    }
 }
 
 /// Section, classification, rotation and ν of the exact-delay hybrid's

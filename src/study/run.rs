@@ -400,13 +400,7 @@ pub fn analyse_study_point<M: SplitSystem>(
             ..CompareSettings::default()
         };
         let (e2, e2h, tracking) = l2_errors_and_tracking(p, &settings)?;
-        Ok::<_, Error>((
-            [
-                e2.last().unwrap_or(f64::NAN),
-                e2h.last().unwrap_or(f64::NAN),
-            ],
-            TrackingAtPoint::from(tracking),
-        ))
+        Ok::<_, Error>(([e2, e2h], TrackingAtPoint::from(tracking)))
     });
     let l2_and_tracking = l2_and_tracking.map(|r| r.map_err(PointFailure::from));
     let l2 = wants_l2

@@ -459,27 +459,48 @@ pub fn sample_exact_delay<M: ExactDelayModel>(
 /// As [`sample_exact_delay`]; [`Error::Interrupted`] once `interrupt` is set.
 pub(crate) fn sample_exact_delay_interruptible<M: ExactDelayModel>(
     model: &M,
-    (x0, v0): (f64, f64),
+    start: (f64, f64),
     times: &[f64],
     solver: crate::integrate::Solver,
     tolerances: crate::integrate::Tolerances,
     interrupt: Option<&AtomicBool>,
 ) -> Result<crate::integrate::Trajectory> {
+    let t0 = times.first().copied().unwrap_or(0.0);
+    let horizon = times.last().copied().unwrap_or(0.0) - t0;
+    let mut y = Vec::with_capacity(4 * times.len());
+    let stats = with_exact_delay(model, start, t0, horizon, solver, tolerances, |sampler| {
+        sampler.sample(times, &mut y, interrupt)?;
+        Ok(sampler.stats())
+    })?;
+    Ok(crate::integrate::Trajectory {
+        t: times.to_vec(),
+        y,
+        dim: 4,
+        stats,
+    })
+}
+
+/// The exact-delay hybrid of `model` from rest at `(x0, v0)` at `t0`, ready
+/// to be sampled at increasing times up to `t0 + horizon`, handed to `body`
+/// (the method of steps keeps one delay window of history, so memory does
+/// not grow with the horizon).
+///
+/// # Errors
+/// As [`ExactDelayModel::exact_delay_hybrid`]; [`Error::InvalidParameter`]
+/// when `τd` exceeds `horizon`; invalid solver settings; what `body` returns.
+pub(crate) fn with_exact_delay<M: ExactDelayModel, R>(
+    model: &M,
+    (x0, v0): (f64, f64),
+    t0: f64,
+    horizon: f64,
+    solver: crate::integrate::Solver,
+    tolerances: crate::integrate::Tolerances,
+    body: impl FnOnce(&mut ExactDelaySampler<'_, M::Piece>) -> Result<R>,
+) -> Result<R> {
     use crate::integrate::delay::{DelayRun, DelayedSystem, InitialHistory};
     let hybrid = model.exact_delay_hybrid()?;
-    let horizon = times.last().copied().unwrap_or(0.0) - times.first().copied().unwrap_or(0.0);
-    if hybrid.delay() > horizon {
-        return Err(Error::invalid(
-            "delay",
-            crate::models::registry::short(hybrid.delay()),
-            format!(
-                "at most the run's horizon {} with --delay-model exact",
-                crate::models::registry::short(horizon)
-            ),
-        ));
-    }
+    check_exact_delay_horizon(hybrid.delay(), horizon)?;
     let x_start = hybrid.rest_state(x0, v0);
-    let t0 = times.first().copied().unwrap_or(0.0);
     let (delay, coupling) = (hybrid.delay(), hybrid.coupling());
     let dde = DelayedSystem::new(
         hybrid,
@@ -488,36 +509,80 @@ pub(crate) fn sample_exact_delay_interruptible<M: ExactDelayModel>(
         t0,
         InitialHistory::Constant(x_start.clone()),
     )?;
-    let hybrid = dde.inner();
     let options = crate::integrate::StepperOptions {
         tolerances,
         ..crate::integrate::StepperOptions::default()
     };
-    let mut run = DelayRun::new(&dde, solver, &x_start, options)?;
-    let mut y = Vec::with_capacity(4 * times.len());
-    let mut row = Vec::with_capacity(hybrid.dim());
-    for &t in times {
-        if interrupt.is_some_and(|f| f.load(Ordering::Relaxed)) {
-            return Err(Error::Interrupted);
-        }
-        row.clear();
-        run.sample(&[t], &mut row)?;
-        // The delayed reference at t, from the (constant or stored) history:
-        // r(t − τd) for xp′.
-        let w = delayed_reference(&dde, hybrid, t);
-        y.extend_from_slice(&[
-            row[0],
-            row[1],
-            hybrid.physical_position(&row),
-            hybrid.physical_velocity(&row, w),
-        ]);
+    let run = DelayRun::new(&dde, solver, &x_start, options)?;
+    let mut sampler = ExactDelaySampler {
+        dde: &dde,
+        run,
+        row: Vec::with_capacity(x_start.len()),
+    };
+    body(&mut sampler)
+}
+
+/// [`Error::InvalidParameter`] for a delay `τd` beyond the run's `horizon`.
+fn check_exact_delay_horizon(delay: f64, horizon: f64) -> Result<()> {
+    if delay > horizon {
+        return Err(Error::invalid(
+            "delay",
+            crate::models::registry::short(delay),
+            format!(
+                "at most the run's horizon {} with --delay-model exact",
+                crate::models::registry::short(horizon)
+            ),
+        ));
     }
-    Ok(crate::integrate::Trajectory {
-        t: times.to_vec(),
-        y,
-        dim: 4,
-        stats: run.stats(),
-    })
+    Ok(())
+}
+
+/// The exact-delay hybrid being integrated (see [`with_exact_delay`]):
+/// samples `(xc, xc′, xp, xp′)` at increasing times.
+pub(crate) struct ExactDelaySampler<'a, P: crate::models::exact_delay::ComputedPiece> {
+    dde: &'a crate::integrate::delay::DelayedSystem<ExactDelayHybrid<P>>,
+    run: crate::integrate::delay::DelayRun<'a, ExactDelayHybrid<P>>,
+    row: Vec<f64>,
+}
+
+impl<P: crate::models::exact_delay::ComputedPiece> ExactDelaySampler<'_, P> {
+    /// Append `(xc, xc′, xp, xp′)` at each of `times` (increasing, continuing
+    /// the times of earlier calls) to `out`; `interrupt` is checked at every time.
+    ///
+    /// # Errors
+    /// Integration failures; [`Error::Interrupted`].
+    pub(crate) fn sample(
+        &mut self,
+        times: &[f64],
+        out: &mut Vec<f64>,
+        interrupt: Option<&AtomicBool>,
+    ) -> Result<()> {
+        let hybrid = self.dde.inner();
+        for &t in times {
+            if interrupt.is_some_and(|f| f.load(Ordering::Relaxed)) {
+                return Err(Error::Interrupted);
+            }
+            self.row.clear();
+            // One time per call: every step ends at or before the next
+            // output time, whatever the chunking.
+            self.run.sample(&[t], &mut self.row)?;
+            // The delayed reference at t, from the (constant or stored) history:
+            // r(t − τd) for xp′.
+            let w = delayed_reference(self.dde, hybrid, t);
+            out.extend_from_slice(&[
+                self.row[0],
+                self.row[1],
+                hybrid.physical_position(&self.row),
+                hybrid.physical_velocity(&self.row, w),
+            ]);
+        }
+        Ok(())
+    }
+
+    /// Work done so far.
+    pub(crate) fn stats(&self) -> StepStats {
+        self.run.stats()
+    }
 }
 
 /// `r(t − τd) = U·x(t − τd)` read from the DDE's stored history.
@@ -660,10 +725,24 @@ pub enum StreamError {
     Write(#[source] std::io::Error),
 }
 
-/// [`StreamError`] with any consumer error.
-enum RunError<E> {
+/// Why a streamed run stopped, for a consumer with any error type `E`
+/// ([`StreamError`] is the one of a consumer that writes).
+#[derive(Debug)]
+pub enum RunError<E> {
+    /// Invalid input, a failed integration, or [`Error::Interrupted`].
     Simulation(Error),
+    /// The consumer failed.
     Consumer(E),
+}
+
+impl RunError<std::convert::Infallible> {
+    /// The simulation's error (a consumer that cannot fail).
+    pub fn into_error(self) -> Error {
+        match self {
+            RunError::Simulation(e) => e,
+            RunError::Consumer(never) => match never {},
+        }
+    }
 }
 
 /// One system of a [`Prepared`] simulation.
@@ -828,79 +907,78 @@ impl<M: SplitSystem> Prepared<M> {
     }
 }
 
-impl<M: SplitSystem> Prepared<M> {
+impl<M: SplitSystem + Copy> Prepared<M> {
     /// The RTHS tracking indicators J1–J3 of the prepared hybrid over the
-    /// output grid (the command its computed piece's position, the response
-    /// its physical piece's; [`hybrid_tracking`](crate::study::compare::hybrid_tracking)).
-    /// Integrates the hybrid again and keeps those two columns only. A last
-    /// time `t_end` off the uniform grid is left out (J1 needs a uniform grid).
+    /// output grid (see [`Streamed::tracking`]).
     ///
     /// # Errors
-    /// [`Error::InvalidParameter`] without a prepared hybrid; integration
-    /// failures; [`Error::Analysis`] from the indicators (e.g. an output
-    /// interval longer than half a forcing period).
+    /// As [`Streamed::tracking`].
     pub fn tracking(
         &self,
         interrupt: Option<&AtomicBool>,
     ) -> Result<crate::analysis::TrackingIndicators> {
-        let Some(part) = &self.hybrid else {
-            return Err(Error::invalid(
-                "system",
-                "reference",
-                "a run with the hybrid system for its tracking indicators",
-            ));
-        };
-        let layout = self.parameters.layout();
-        let n = part.initial_state.len();
-        let mut trajectory = Trajectory {
-            dim: 2,
-            ..Trajectory::default()
-        };
-        self.run_with(Which::Hybrid, interrupt, |chunk| {
-            trajectory.t.extend_from_slice(chunk.times);
-            for row in chunk.hybrid.chunks(n) {
-                trajectory.y.push(row[layout.computed.position]);
-                trajectory.y.push(row[layout.physical.position]);
-            }
-            Ok::<(), std::convert::Infallible>(())
-        })
-        .map_err(|e| match e {
-            RunError::Simulation(e) => e,
-            RunError::Consumer(never) => match never {},
-        })?;
-        let uniform = self.settings.uniform_len();
-        trajectory.t.truncate(uniform);
-        trajectory.y.truncate(2 * uniform);
-        let columns = crate::models::SplitLayout {
-            computed: crate::models::Piece {
-                position: 0,
-                velocity: 0,
-            },
-            physical: crate::models::Piece {
-                position: 1,
-                velocity: 1,
-            },
-            ..layout
-        };
-        crate::study::compare::hybrid_tracking(
-            &trajectory,
-            &columns,
-            self.parameters.forcing_frequency(),
-        )
+        Streamed::tracking(self, interrupt)
     }
-}
 
-impl<M: SplitSystem + Copy> Prepared<M> {
     /// Run every prepared system and keep all samples in memory: the
     /// [`Simulation`] that [`simulate`] returns for the same input.
     ///
     /// # Errors
     /// As [`Prepared::run`] (never [`StreamError::Write`], so a plain [`Error`]).
     pub fn collect(&self, interrupt: Option<&AtomicBool>) -> Result<Simulation<M>> {
-        let mut reference = empty_trajectory(&self.reference);
-        let mut hybrid = empty_trajectory(&self.hybrid);
+        Streamed::collect(self, interrupt)
+    }
+}
+
+/// A simulation ready to stream: the systems integrated through the output
+/// grid side by side, a chunk of output times at a time ([`Chunk`]), in
+/// memory independent of the number of samples. [`Prepared`] (the ODE
+/// systems) and [`PreparedExactDelay`] (the hybrid with the exact delay).
+pub trait Streamed {
+    /// The model's parameters.
+    type Model: SplitSystem + Copy;
+
+    /// Parameters used.
+    fn parameters(&self) -> &Self::Model;
+
+    /// Settings used.
+    fn settings(&self) -> &SimulationSettings;
+
+    /// The reference's column names and initial state, if prepared.
+    fn reference_part(&self) -> Option<(&[String], &[f64])>;
+
+    /// The hybrid's column names and initial state, if prepared.
+    fn hybrid_part(&self) -> Option<(&[String], &[f64])>;
+
+    /// Integrate the systems `which` selects (of those prepared) through the
+    /// output grid, handing each chunk to `consume`; checks `interrupt`
+    /// before every chunk and every step. Returns the work done by each system.
+    ///
+    /// # Errors
+    /// [`RunError::Simulation`] for a failed integration or
+    /// [`Error::Interrupted`]; [`RunError::Consumer`] when `consume` fails.
+    fn run_chunks<E>(
+        &self,
+        which: Which,
+        interrupt: Option<&AtomicBool>,
+        consume: &mut dyn FnMut(Chunk<'_>) -> std::result::Result<(), E>,
+    ) -> std::result::Result<(Option<StepStats>, Option<StepStats>), RunError<E>>;
+
+    /// Run every prepared system and keep all samples in memory.
+    ///
+    /// # Errors
+    /// As [`Streamed::run_chunks`].
+    fn collect(&self, interrupt: Option<&AtomicBool>) -> Result<Simulation<Self::Model>> {
+        let empty = |part: Option<(&[String], &[f64])>| {
+            part.map(|(_, y0)| Trajectory {
+                dim: y0.len(),
+                ..Trajectory::default()
+            })
+        };
+        let mut reference = empty(self.reference_part());
+        let mut hybrid = empty(self.hybrid_part());
         let (s_ref, s_hyb) = self
-            .run_with(Which::Both, interrupt, |chunk| {
+            .run_chunks(Which::Both, interrupt, &mut |chunk| {
                 for (t, y) in [
                     (&mut reference, chunk.reference),
                     (&mut hybrid, chunk.hybrid),
@@ -912,38 +990,319 @@ impl<M: SplitSystem + Copy> Prepared<M> {
                 }
                 Ok::<(), std::convert::Infallible>(())
             })
-            .map_err(|e| match e {
-                RunError::Simulation(e) => e,
-                RunError::Consumer(never) => match never {},
-            })?;
+            .map_err(RunError::into_error)?;
+        let named = |part: Option<(&[String], &[f64])>,
+                     trajectory: Option<Trajectory>,
+                     stats: Option<StepStats>| {
+            let ((columns, y0), mut trajectory) = part.zip(trajectory)?;
+            trajectory.stats = stats.unwrap_or_default();
+            Some(NamedTrajectory {
+                columns: columns.to_vec(),
+                initial_state: y0.to_vec(),
+                trajectory,
+            })
+        };
         Ok(Simulation {
-            parameters: self.parameters,
-            settings: self.settings.clone(),
-            reference: named(&self.reference, reference, s_ref),
-            hybrid: named(&self.hybrid, hybrid, s_hyb),
+            parameters: *self.parameters(),
+            settings: self.settings().clone(),
+            reference: named(self.reference_part(), reference, s_ref),
+            hybrid: named(self.hybrid_part(), hybrid, s_hyb),
         })
+    }
+
+    /// The RTHS tracking indicators J1–J3 of the prepared hybrid over the
+    /// output grid: the command its computed piece's position, the response
+    /// its physical piece's (read through the model's
+    /// [`SplitLayout`](crate::models::SplitLayout)), the delay searched
+    /// within half a forcing period, as
+    /// [`hybrid_tracking`](crate::study::compare::hybrid_tracking) does on
+    /// samples in memory. Integrates the hybrid again and accumulates the
+    /// indicators sample by sample ([`TrackingAccumulator`](crate::analysis::TrackingAccumulator);
+    /// for an angle, twice): memory does not grow with the number of
+    /// samples, and the numbers are those of the samples in memory. A last
+    /// time `t_end` off the uniform grid is left out (J1 needs a uniform grid).
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] without a prepared hybrid; integration
+    /// failures; [`Error::Analysis`] from the indicators (e.g. an output
+    /// interval longer than half a forcing period).
+    fn tracking(
+        &self,
+        interrupt: Option<&AtomicBool>,
+    ) -> Result<crate::analysis::TrackingIndicators> {
+        let Some((_, y0)) = self.hybrid_part() else {
+            return Err(Error::invalid(
+                "system",
+                "reference",
+                "a run with the hybrid system for its tracking indicators",
+            ));
+        };
+        let n = y0.len();
+        let (settings, parameters) = (self.settings(), self.parameters());
+        let layout = parameters.layout();
+        let uniform = settings.uniform_len();
+        let accumulator = crate::analysis::TrackingAccumulator::new(
+            settings.output_time(0),
+            settings.output_time(uniform.saturating_sub(1)),
+            uniform,
+            layout.coordinate,
+            std::f64::consts::PI / parameters.forcing_frequency(),
+        );
+        let mut tracking = match accumulator {
+            Ok(tracking) => tracking,
+            Err(e) => {
+                // The integration's errors before the indicators' own, as on
+                // samples in memory.
+                self.run_chunks(Which::Hybrid, interrupt, &mut |_| {
+                    Ok::<(), std::convert::Infallible>(())
+                })
+                .map_err(RunError::into_error)?;
+                return Err(e);
+            }
+        };
+        loop {
+            let mut k = 0;
+            let mut failed = None;
+            self.run_chunks(Which::Hybrid, interrupt, &mut |chunk| {
+                for (row, &t) in chunk.hybrid.chunks(n).zip(chunk.times) {
+                    if k < uniform && failed.is_none() {
+                        let pushed = tracking.push(
+                            t,
+                            row[layout.computed.position],
+                            row[layout.physical.position],
+                        );
+                        failed = pushed.err();
+                    }
+                    k += 1;
+                }
+                Ok::<(), std::convert::Infallible>(())
+            })
+            .map_err(RunError::into_error)?;
+            if let Some(e) = failed {
+                return Err(e);
+            }
+            if let Some(indicators) = tracking.finish_pass()? {
+                return Ok(indicators);
+            }
+        }
     }
 }
 
-fn empty_trajectory<S>(part: &Option<Part<S>>) -> Option<Trajectory> {
-    part.as_ref().map(|p| Trajectory {
-        dim: p.initial_state.len(),
-        ..Trajectory::default()
+impl<M: SplitSystem + Copy> Streamed for Prepared<M> {
+    type Model = M;
+
+    fn parameters(&self) -> &M {
+        &self.parameters
+    }
+
+    fn settings(&self) -> &SimulationSettings {
+        &self.settings
+    }
+
+    fn reference_part(&self) -> Option<(&[String], &[f64])> {
+        self.reference
+            .as_ref()
+            .map(|p| (p.columns.as_slice(), p.initial_state.as_slice()))
+    }
+
+    fn hybrid_part(&self) -> Option<(&[String], &[f64])> {
+        self.hybrid
+            .as_ref()
+            .map(|p| (p.columns.as_slice(), p.initial_state.as_slice()))
+    }
+
+    fn run_chunks<E>(
+        &self,
+        which: Which,
+        interrupt: Option<&AtomicBool>,
+        consume: &mut dyn FnMut(Chunk<'_>) -> std::result::Result<(), E>,
+    ) -> std::result::Result<(Option<StepStats>, Option<StepStats>), RunError<E>> {
+        self.run_with(which, interrupt, consume)
+    }
+}
+
+/// A simulation with the hybrid's actuator delay exact, ready to stream:
+/// the reference as in [`Prepared`], the hybrid the delay differential
+/// equation of [`ExactDelayModel`] from rest at `(θ0, θ0′)`, its columns the
+/// pieces' positions and velocities (the first four of the ODE hybrid's).
+/// Built by [`prepare_exact_delay`]; streamed through [`Streamed`].
+#[derive(Debug, Clone)]
+pub struct PreparedExactDelay<M: SplitSystem> {
+    /// Parameters used.
+    pub parameters: M,
+    /// Settings used.
+    pub settings: SimulationSettings,
+    /// Reference system, if requested.
+    pub reference: Option<Part<M::Reference>>,
+    /// The hybrid's column names and initial state `(xc, xc′, xp, xp′)`, if requested.
+    pub hybrid: Option<(Vec<String>, Vec<f64>)>,
+}
+
+/// Validate and build the systems of an exact-delay simulation: every input
+/// error comes out here (those of [`simulate_exact_delay`]), before any integration.
+///
+/// # Errors
+/// As [`simulate_exact_delay`], except integration failures.
+pub fn prepare_exact_delay<M>(
+    parameters: &M,
+    which: Which,
+    settings: &SimulationSettings,
+) -> Result<PreparedExactDelay<M>>
+where
+    M: SplitSystem + ExactDelayModel + Copy,
+{
+    settings.validate()?;
+    let delayed = parameters.exact_delay_hybrid()?;
+    if settings.initial.hybrid.is_some() {
+        return Err(Error::invalid(
+            "hybrid initial state",
+            "given",
+            "none with --delay-model exact (its hybrid starts from rest at theta0, omega0)",
+        ));
+    }
+    let reference = if which.reference() {
+        let system = parameters.reference()?;
+        Some(Part {
+            columns: system.state_names(),
+            initial_state: settings.initial.reference(),
+            system,
+        })
+    } else {
+        None
+    };
+    let hybrid = if which.hybrid() {
+        let times = (settings.output_time(0), settings.t_end);
+        check_exact_delay_horizon(delayed.delay(), times.1 - times.0)?;
+        let (x0, v0) = (settings.initial.theta0, settings.initial.omega0);
+        // The column names of the ODE hybrid's pieces (its Padé twin).
+        let mut twin = *parameters;
+        twin.set_choice("delay_model", "pade")?;
+        let mut columns = twin.hybrid()?.state_names();
+        columns.truncate(4);
+        Some((columns, vec![x0, v0, x0, 0.0]))
+    } else {
+        None
+    };
+    Ok(PreparedExactDelay {
+        parameters: *parameters,
+        settings: settings.clone(),
+        reference,
+        hybrid,
     })
 }
 
-fn named<S>(
-    part: &Option<Part<S>>,
-    trajectory: Option<Trajectory>,
-    stats: Option<StepStats>,
-) -> Option<NamedTrajectory> {
-    let (p, mut trajectory) = part.as_ref().zip(trajectory)?;
-    trajectory.stats = stats.unwrap_or_default();
-    Some(NamedTrajectory {
-        columns: p.columns.clone(),
-        initial_state: p.initial_state.clone(),
-        trajectory,
-    })
+impl<M: SplitSystem + ExactDelayModel + Copy> Streamed for PreparedExactDelay<M> {
+    type Model = M;
+
+    fn parameters(&self) -> &M {
+        &self.parameters
+    }
+
+    fn settings(&self) -> &SimulationSettings {
+        &self.settings
+    }
+
+    fn reference_part(&self) -> Option<(&[String], &[f64])> {
+        self.reference
+            .as_ref()
+            .map(|p| (p.columns.as_slice(), p.initial_state.as_slice()))
+    }
+
+    fn hybrid_part(&self) -> Option<(&[String], &[f64])> {
+        self.hybrid
+            .as_ref()
+            .map(|(columns, y0)| (columns.as_slice(), y0.as_slice()))
+    }
+
+    fn run_chunks<E>(
+        &self,
+        which: Which,
+        interrupt: Option<&AtomicBool>,
+        consume: &mut dyn FnMut(Chunk<'_>) -> std::result::Result<(), E>,
+    ) -> std::result::Result<(Option<StepStats>, Option<StepStats>), RunError<E>> {
+        let s = &self.settings;
+        let mut reference = self
+            .reference
+            .as_ref()
+            .filter(|_| which.reference())
+            .map(|p| {
+                GridRun::new(
+                    &p.system,
+                    s.t_start,
+                    &p.initial_state,
+                    s.t_end,
+                    s.solver,
+                    s.tolerances,
+                )
+                .map(|r| r.with_interrupt(interrupt))
+            })
+            .transpose()
+            .map_err(RunError::Simulation)?;
+        let hybrid_stats = if self.hybrid.is_some() && which.hybrid() {
+            let start = (s.initial.theta0, s.initial.omega0);
+            let t0 = s.output_time(0);
+            let mut outcome = None;
+            with_exact_delay(
+                &self.parameters,
+                start,
+                t0,
+                s.t_end - t0,
+                s.solver,
+                s.tolerances,
+                |sampler| {
+                    outcome = Some(self.stream(&mut reference, Some(sampler), interrupt, consume));
+                    Ok(())
+                },
+            )
+            .map_err(RunError::Simulation)?;
+            match outcome {
+                Some(result) => result?,
+                None => None,
+            }
+        } else {
+            self.stream(&mut reference, None, interrupt, consume)?
+        };
+        Ok((reference.map(|r| r.stats()), hybrid_stats))
+    }
+}
+
+impl<M: SplitSystem + ExactDelayModel + Copy> PreparedExactDelay<M> {
+    /// The chunks of [`Streamed::run_chunks`]: the reference (if run) and the
+    /// exact-delay hybrid (if run) side by side; the hybrid's work done.
+    fn stream<E>(
+        &self,
+        reference: &mut Option<GridRun<'_>>,
+        mut hybrid: Option<&mut ExactDelaySampler<'_, M::Piece>>,
+        interrupt: Option<&AtomicBool>,
+        consume: &mut dyn FnMut(Chunk<'_>) -> std::result::Result<(), E>,
+    ) -> std::result::Result<Option<StepStats>, RunError<E>> {
+        let s = &self.settings;
+        let len = s.output_len();
+        let (mut times, mut y_ref, mut y_hyb) = (Vec::new(), Vec::new(), Vec::new());
+        for first in (0..len).step_by(CHUNK_TIMES) {
+            if interrupt.is_some_and(|f| f.load(Ordering::SeqCst)) {
+                return Err(RunError::Simulation(Error::Interrupted));
+            }
+            times.clear();
+            times.extend((first..len.min(first + CHUNK_TIMES)).map(|k| s.output_time(k)));
+            y_ref.clear();
+            y_hyb.clear();
+            if let Some(r) = reference {
+                r.sample(&times, &mut y_ref).map_err(RunError::Simulation)?;
+            }
+            if let Some(h) = &mut hybrid {
+                h.sample(&times, &mut y_hyb, interrupt)
+                    .map_err(RunError::Simulation)?;
+            }
+            consume(Chunk {
+                times: &times,
+                reference: &y_ref,
+                hybrid: &y_hyb,
+            })
+            .map_err(RunError::Consumer)?;
+        }
+        Ok(hybrid.map(|h| h.stats()))
+    }
 }
 
 #[cfg(test)]
