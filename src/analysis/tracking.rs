@@ -547,8 +547,8 @@ mod tests {
             let got = tracking_indicators(&times, &command, &response, Coordinate::Angle, 1.575)
                 .unwrap()
                 .j1_delay;
-            let expected =
-                expected * (times[times.len() - 1] - times[0]) / (times.len() - 1) as f64;
+            let dt = (times[times.len() - 1] - times[0]) / (times.len() - 1) as f64;
+            let expected = expected * dt;
             assert_eq!(
                 got.to_bits(),
                 expected.to_bits(),

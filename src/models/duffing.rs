@@ -430,10 +430,23 @@ impl RigidStart for DuffingHybrid {
     /// `xc = xp = x0`, `xc′ = xp′ = v0` at `τ = 0`, the specimen's higher
     /// derivatives at rest and the computed piece's beyond `xc″` (from (D1)):
     /// `y_j = −h_{j−2} xc″(0)` (0 for the paper's interface).
+    ///
+    /// With an actuator delay (`τd > 0`) the state a rig at rest before
+    /// `τ = 0` leaves instead, the history of the exact delay
+    /// ([`Interface::delayed_rest_start`](super::Interface::delayed_rest_start)).
     fn rigid_start(&self, position: f64, velocity: f64) -> Vec<f64> {
         let mut x = vec![0.0; self.n];
         x[0] = position;
         x[1] = velocity;
+        if self.interface.delay.tau > 0.0 {
+            x[2..].copy_from_slice(&self.interface.delayed_rest_start(
+                position,
+                velocity,
+                &self.markov,
+                &self.scales,
+            ));
+            return x;
+        }
         x[2] = position;
         x[3] = velocity;
         if self.n > 4 && self.markov.iter().any(|&g| g != 0.0) {

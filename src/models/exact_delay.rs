@@ -30,7 +30,10 @@
 //! **Start.** The history before `τ0` is the initial state held constant:
 //! the rig at rest at `xc = x0`, `xc′ = v0`, the compensator and the servo
 //! in their steady states for the reference `r0 = K(0) x0` (so `xp = T0(0) r0`,
-//! `= x0` for a loop with integral action).
+//! `= x0` for a loop with integral action). The ODE hybrid with the delay as
+//! its Padé approximant starts from the same history by default
+//! ([`Interface::delayed_rest_start`](super::Interface::delayed_rest_start)),
+//! so that the two delay models differ only by Padé's approximation error.
 
 use crate::error::{Error, Result};
 use crate::models::interface::DelaySplit;

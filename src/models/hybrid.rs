@@ -254,10 +254,24 @@ impl HybridPendulum {
     /// so `y_j = −h_{j−2} θc″(0)` with `A θc″(0) = μ(0) − γ ω0 − g_c sin θ0 − g_p sin θ0`
     /// (Eq. 24 with `θp″ = 0`). For the paper's interface (`h₀ = h₁ = 0` up
     /// to `y₂`) that is `θp″ = 0`.
+    ///
+    /// With an actuator delay (`τd > 0`, its Padé approximant part of `T`)
+    /// the default start is instead the state a rig at rest before `τ = 0`
+    /// leaves, the history of the exact delay:
+    /// [`Interface::delayed_rest_start`], `θp = T(0) θ0`, `y_j = h_{j−1} ω0`.
     pub fn initial_state(&self, theta0: f64, omega0: f64) -> Vec<f64> {
         let mut x = vec![0.0; self.n];
         x[0] = theta0;
         x[1] = omega0;
+        if self.interface.delay.tau > 0.0 {
+            x[2..].copy_from_slice(&self.interface.delayed_rest_start(
+                theta0,
+                omega0,
+                &self.markov,
+                &self.scales,
+            ));
+            return x;
+        }
         x[2] = theta0;
         if self.n > 3 {
             x[3] = omega0;

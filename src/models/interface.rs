@@ -1070,6 +1070,62 @@ impl Interface {
         self.d_p.degree()
     }
 
+    /// The hybrid's default interface state with an actuator delay: the
+    /// states `z_j = y_j/σ_j` of the realisation of the hybrid (see
+    /// [`HybridPendulum`](super::HybridPendulum)) that a **rig at rest before
+    /// `τ = 0`** leaves, the computed piece starting at `(position,
+    /// velocity)`.
+    ///
+    /// Why: with a delay the physical piece at `τ = 0` is still executing
+    /// the command of `τ = −τd`. The rig at rest means a constant command
+    /// `r = K(0) θ0` in the past, the delay line full of it and the servo
+    /// at its steady state `θp = T0(0) r`, `θp^(j) = 0` — the history of
+    /// the exact delay ([`ExactDelayHybrid::rest_state`](super::exact_delay::ExactDelayHybrid::rest_state)).
+    /// In the realisation of `T = K P T0` (the delay as its Padé approximant
+    /// `P`), that history is the steady state `x_ss` of the states `x` of
+    /// any minimal realisation `(A, B, C, D)` for the constant input
+    /// `u = θc = θ0`, and the realisation's coordinates
+    /// `y_j = θp^(j) − Σ_{i≥2} h_{j−i} θc^(i) = C A^j x + h_j u + h_{j−1} u′`
+    /// (from `θp^(j) = C A^j x + Σ_{i≤j} h_{j−i} u^(i)`, `h_0 = D`,
+    /// `h_l = C A^{l−1} B`) depend on the input only through `u` and `u′`.
+    /// With `C A^j x_ss + h_j θ0 = θp^(j)` at rest, the start is
+    ///
+    /// `y_0 = T(0) θ0`, `y_j = h_{j−1} ω0` (`j ≥ 1`):
+    ///
+    /// the velocity `ω0` the computed piece starts with is the only input
+    /// the loop has not seen. The two delay models then start from the
+    /// same history and differ only by Padé's approximation error.
+    ///
+    /// The **rigid** start (`θp = θc`, `θp′ = θc′`, `θp^(j) = 0`), the
+    /// default without a delay, is another state here: for a Padé delay
+    /// (biproper, `P(∞) = ±1`) it takes `y_j = −h_{j−2} θc″(0) ≠ 0`, a
+    /// delay line holding a command history that never was, which puts the
+    /// Padé model `O(τd)` away from the exact delay early on, whatever the
+    /// Padé order.
+    ///
+    /// `markov` and `scales` are [`Interface::scaled_markov`] and
+    /// [`Interface::realization_scales`]; the result has `m` entries.
+    pub fn delayed_rest_start(
+        &self,
+        position: f64,
+        velocity: f64,
+        markov: &[f64],
+        scales: &[f64],
+    ) -> Vec<f64> {
+        let m = self.order();
+        let p_m = self.d_p.coefficient(m);
+        let gain = self.d_c.coefficient(0) / self.d_p.coefficient(0);
+        (0..m)
+            .map(|j| {
+                if j == 0 {
+                    gain * position
+                } else {
+                    markov[j - 1] / p_m * velocity / scales[j]
+                }
+            })
+            .collect()
+    }
+
     /// `p_m h_l`, `l = 0, …, m − 1`: the Markov parameters `h_l` of
     /// `T(s) = Σ_l h_l s^{−l}` times the leading coefficient `p_m` of `Dp`, by
     /// long division (`Dp · Σ h_l s^{−l} = Dc`, coefficient of `s^{m−l}`):

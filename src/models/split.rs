@@ -75,7 +75,11 @@ impl SplitLayout {
 /// A hybrid system whose state can start "rigid": both pieces at the same
 /// position and velocity, the interface's higher derivatives at rest.
 pub trait RigidStart: System {
-    /// The state with both pieces at `(position, velocity)`.
+    /// The default state with both pieces at `(position, velocity)`; with an
+    /// actuator delay, the state a rig at rest at `position` before `τ = 0`
+    /// leaves, the computed piece starting with `velocity`
+    /// ([`Interface::delayed_rest_start`](super::Interface::delayed_rest_start)):
+    /// the physical piece still executes the command of `τ = −τd`.
     fn rigid_start(&self, position: f64, velocity: f64) -> Vec<f64>;
 }
 

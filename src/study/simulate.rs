@@ -43,6 +43,9 @@ impl Which {
 
 /// Initial state shared by both systems: the rod starts rigid at `(θ0, θ0')`;
 /// the hybrid's interface derivatives start at 0 unless given in `hybrid`.
+/// With an actuator delay the hybrid's default start is the state a rig at
+/// rest before `τ = 0` leaves ([`RigidStart::rigid_start`]), the history of
+/// the exact delay.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize, Default)]
 pub struct InitialState {
     /// Initial angle `θ0` (both systems; `θc = θp = θ0` in the hybrid).
@@ -1386,11 +1389,12 @@ mod tests {
     /// (`r(τ − τd)` from stored steps, and a chain of first-order lags).
     ///
     /// The history at rest is the Padé states at zero (they are the delay
-    /// line's content). The ODE hybrid's rigid start is another state: it
-    /// sets `θp″(0) = θp‴(0) = … = 0` although `θc″(0) = μ(0)/A ≠ 0`, which
-    /// takes nonzero Padé states (a command history that never was); from it
-    /// the two differ by ~2e-2 early on (first order in `τd`, whatever the
-    /// Padé order), decaying with the interface's slowest pole.
+    /// line's content), the ODE hybrid's default start with a delay. The
+    /// rigid start is another state: it sets `θp″(0) = θp‴(0) = … = 0`
+    /// although `θc″(0) = μ(0)/A ≠ 0`, which takes nonzero Padé states (a
+    /// command history that never was); from it the two differ by ~2e-2
+    /// early on (first order in `τd`, whatever the Padé order), decaying
+    /// with the interface's slowest pole.
     ///
     /// With the computed piece the heavier one, `Lc = 0.9` (`B/A = 0.37`,
     /// `hybridsim interface --l-c 0.9` finds no critical delay). At the
@@ -1443,8 +1447,19 @@ mod tests {
             let mut stepper = make_stepper(Solver::Stiff, &ode, 0.0, y0, &[], options).unwrap();
             sample_at(stepper.as_mut(), &times).unwrap()
         };
-        let at_rest = run(&vec![0.0; ode.dim()]);
-        let rigid = run(&ode.rigid_start(0.0, 0.0));
+        // The default start is the history at rest: the Padé states at zero.
+        assert_eq!(ode.rigid_start(0.0, 0.0), vec![0.0; ode.dim()]);
+        let at_rest = run(&ode.rigid_start(0.0, 0.0));
+        // The rigid start, θp^(j) = 0 for j ≥ 2: y_j = −h_{j−2} θc″(0).
+        let mut rigid = vec![0.0; ode.dim()];
+        let theta_c_dd = p.forcing().mu(0.0) / (p.l_c.powi(3) / 3.0);
+        let interface = p.interface().unwrap();
+        let (markov, scales) = (interface.scaled_markov(), interface.realization_scales());
+        let p_m = interface.d_p.coefficient(interface.order());
+        for j in 2..interface.order() {
+            rigid[j + 2] = -markov[j - 2] / p_m * theta_c_dd / scales[j];
+        }
+        let rigid = run(&rigid);
         p.set_choice("delay_model", "exact").unwrap();
         assert!(p.wants_exact_delay());
         let exact = sample_exact_delay(&p, (0.0, 0.0), &times, Solver::Stiff, tolerances).unwrap();
