@@ -7,7 +7,7 @@ use clap::{Args, ValueEnum};
 use hybridsim::models::exact_delay::ExactDelayModel;
 use hybridsim::output::table;
 use hybridsim::study::simulate::{
-    prepare, prepare_exact_delay, SimulationSettings, StreamError, Streamed, Which,
+    prepare, prepare_exact_delay, SimulationSettings, StreamError, Streamed, TrackingFeed, Which,
 };
 use std::path::PathBuf;
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -116,7 +116,15 @@ fn write_streamed(
     interrupt: &AtomicBool,
 ) -> Result<()> {
     let mut out = Output::open(a.out.as_deref())?;
+    // With CSV the rows' run feeds the tracking indicators too.
+    let mut feed = None;
     let result = match a.format {
+        Format::Csv if a.tracking => {
+            let feed = feed.insert(TrackingFeed::new(prepared)?);
+            table::stream_csv_observed(prepared, out.writer(), Some(interrupt), &mut |chunk| {
+                feed.feed(chunk)
+            })
+        }
         Format::Csv => table::stream_csv(prepared, out.writer(), Some(interrupt)),
         Format::Json => table::stream_json(
             prepared,
@@ -129,7 +137,10 @@ fn write_streamed(
         Ok(()) => {
             out.finish()?;
             if a.tracking {
-                let t = prepared.tracking(Some(interrupt))?;
+                let t = match feed {
+                    Some(feed) => feed.finish(prepared, Some(interrupt))?,
+                    None => prepared.tracking(Some(interrupt))?,
+                };
                 super::out::note(&format!(
                     "tracking (RTHS J1–J3, tau 0..{}): j1_delay = {:.6}, j2_rms = {:.4} %, j3_peak = {:.4} %",
                     a.t_end, t.j1_delay, t.j2_rms, t.j3_peak

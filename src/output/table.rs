@@ -112,6 +112,21 @@ pub fn stream_csv<R: Streamed>(
     out: &mut dyn Write,
     interrupt: Option<&AtomicBool>,
 ) -> Result<(), StreamError> {
+    stream_csv_observed(run, out, interrupt, &mut |_| {})
+}
+
+/// [`stream_csv`], handing every chunk to `observe` before it is written
+/// (e.g. a [`TrackingFeed`](crate::study::simulate::TrackingFeed), which
+/// then needs no integration of its own).
+///
+/// # Errors
+/// As [`stream_csv`].
+pub fn stream_csv_observed<R: Streamed>(
+    run: &R,
+    out: &mut dyn Write,
+    interrupt: Option<&AtomicBool>,
+    observe: &mut dyn FnMut(Chunk<'_>),
+) -> Result<(), StreamError> {
     let mut parts = Vec::new();
     for (name, part) in [
         ("reference", run.reference_part()),
@@ -131,6 +146,7 @@ pub fn stream_csv<R: Streamed>(
     let n_hyb = run.hybrid_part().map_or(0, |(_, y0)| y0.len());
     let mut line = String::new();
     stream(run, Which::Both, interrupt, &mut |chunk| {
+        observe(chunk);
         for (k, &tau) in chunk.times.iter().enumerate() {
             let r = &chunk.reference[k * n_ref..(k + 1) * n_ref];
             let h = &chunk.hybrid[k * n_hyb..(k + 1) * n_hyb];

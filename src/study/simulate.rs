@@ -1032,18 +1032,53 @@ pub trait Streamed {
     fn tracking(
         &self,
         interrupt: Option<&AtomicBool>,
-    ) -> Result<crate::analysis::TrackingIndicators> {
-        let Some((_, y0)) = self.hybrid_part() else {
+    ) -> Result<crate::analysis::TrackingIndicators>
+    where
+        Self: Sized,
+    {
+        let mut feed = TrackingFeed::new(self)?;
+        self.run_chunks(Which::Hybrid, interrupt, &mut |chunk| {
+            feed.feed(chunk);
+            Ok::<(), std::convert::Infallible>(())
+        })
+        .map_err(RunError::into_error)?;
+        feed.finish(self, interrupt)
+    }
+}
+
+/// The tracking indicators of a [`Streamed`] run (see [`Streamed::tracking`])
+/// fed with the chunks of a run of its hybrid, so that a run that writes
+/// the rows computes them on the way ([`TrackingFeed::feed`]); the passes
+/// that an angle's delay search needs after it integrate the hybrid again
+/// ([`TrackingFeed::finish`]).
+#[derive(Debug)]
+pub struct TrackingFeed {
+    accumulator: Result<crate::analysis::TrackingAccumulator>,
+    /// Samples seen in this pass, of the `uniform` on the uniform grid.
+    seen: usize,
+    uniform: usize,
+    dim: usize,
+    columns: (usize, usize),
+}
+
+impl TrackingFeed {
+    /// Ready for the first pass over `run`'s hybrid.
+    ///
+    /// # Errors
+    /// [`Error::InvalidParameter`] without a prepared hybrid.
+    pub fn new<R: Streamed>(run: &R) -> Result<Self> {
+        let Some((_, y0)) = run.hybrid_part() else {
             return Err(Error::invalid(
                 "system",
                 "reference",
                 "a run with the hybrid system for its tracking indicators",
             ));
         };
-        let n = y0.len();
-        let (settings, parameters) = (self.settings(), self.parameters());
+        let (settings, parameters) = (run.settings(), run.parameters());
         let layout = parameters.layout();
         let uniform = settings.uniform_len();
+        // An error of the indicators' settings is reported once the
+        // integration has run without one, as on samples in memory.
         let accumulator = crate::analysis::TrackingAccumulator::new(
             settings.output_time(0),
             settings.output_time(uniform.saturating_sub(1)),
@@ -1051,32 +1086,60 @@ pub trait Streamed {
             layout.coordinate,
             std::f64::consts::PI / parameters.forcing_frequency(),
         );
-        let mut tracking = match accumulator {
-            Ok(tracking) => tracking,
-            Err(e) => {
-                // The integration's errors before the indicators' own, as on
-                // samples in memory.
-                self.run_chunks(Which::Hybrid, interrupt, &mut |_| {
-                    Ok::<(), std::convert::Infallible>(())
-                })
-                .map_err(RunError::into_error)?;
-                return Err(e);
+        Ok(TrackingFeed {
+            accumulator,
+            seen: 0,
+            uniform,
+            dim: y0.len(),
+            columns: (layout.computed.position, layout.physical.position),
+        })
+    }
+
+    /// The hybrid's samples of the next chunk (a chunk of any run that
+    /// includes the hybrid, in order from the first).
+    pub fn feed(&mut self, chunk: Chunk<'_>) {
+        if let Ok(acc) = &mut self.accumulator {
+            let pushed = push_chunk(
+                acc,
+                &mut self.seen,
+                self.uniform,
+                self.dim,
+                self.columns,
+                chunk,
+            );
+            if let Err(e) = pushed {
+                self.accumulator = Err(e);
             }
-        };
+        }
+    }
+
+    /// The indicators once the hybrid's every sample has been fed,
+    /// integrating `run`'s hybrid again for each further pass.
+    ///
+    /// # Errors
+    /// Integration failures; [`Error::Analysis`] from the indicators.
+    pub fn finish<R: Streamed>(
+        self,
+        run: &R,
+        interrupt: Option<&AtomicBool>,
+    ) -> Result<crate::analysis::TrackingIndicators> {
+        let mut acc = self.accumulator?;
         loop {
-            let mut k = 0;
-            let mut failed = None;
-            self.run_chunks(Which::Hybrid, interrupt, &mut |chunk| {
-                for (row, &t) in chunk.hybrid.chunks(n).zip(chunk.times) {
-                    if k < uniform && failed.is_none() {
-                        let pushed = tracking.push(
-                            t,
-                            row[layout.computed.position],
-                            row[layout.physical.position],
-                        );
-                        failed = pushed.err();
-                    }
-                    k += 1;
+            if let Some(indicators) = acc.finish_pass()? {
+                return Ok(indicators);
+            }
+            let (mut seen, mut failed) = (0, None);
+            run.run_chunks(Which::Hybrid, interrupt, &mut |chunk| {
+                if failed.is_none() {
+                    let pushed = push_chunk(
+                        &mut acc,
+                        &mut seen,
+                        self.uniform,
+                        self.dim,
+                        self.columns,
+                        chunk,
+                    );
+                    failed = pushed.err();
                 }
                 Ok::<(), std::convert::Infallible>(())
             })
@@ -1084,11 +1147,27 @@ pub trait Streamed {
             if let Some(e) = failed {
                 return Err(e);
             }
-            if let Some(indicators) = tracking.finish_pass()? {
-                return Ok(indicators);
-            }
         }
     }
+}
+
+/// Push the `(command, response)` columns of a chunk's hybrid rows of
+/// dimension `dim`, those of the first `uniform` samples (`seen` so far).
+fn push_chunk(
+    acc: &mut crate::analysis::TrackingAccumulator,
+    seen: &mut usize,
+    uniform: usize,
+    dim: usize,
+    (command, response): (usize, usize),
+    chunk: Chunk<'_>,
+) -> Result<()> {
+    for (row, &t) in chunk.hybrid.chunks(dim).zip(chunk.times) {
+        if *seen < uniform {
+            acc.push(t, row[command], row[response])?;
+        }
+        *seen += 1;
+    }
+    Ok(())
 }
 
 impl<M: SplitSystem + Copy> Streamed for Prepared<M> {
