@@ -161,12 +161,16 @@ pub struct TrackingAccumulator {
     sums: Vec<[f64; 4]>,
     /// `max |x|` over both signals (the screen's rounding bound).
     largest: f64,
-    /// The second pass of an angle: the lags evaluated exactly, with their
-    /// running sums of `cos(p_{i+k} − c_i)`, and the screened values.
-    exact: Option<(Vec<(usize, f64)>, Vec<f64>)>,
+    /// The second pass of an angle.
+    exact: Option<ExactPass>,
     /// The J2 and J3 of the first pass.
     errors: Option<(f64, f64)>,
 }
+
+/// The second pass of an angle's delay search: the lags evaluated exactly
+/// (indices into `−L..=L`), with their running sums of `cos(p_{i+k} − c_i)`,
+/// and the screened values of every lag.
+type ExactPass = (Vec<(usize, f64)>, Vec<f64>);
 
 /// `(RMS, max |·|)` of a uniform series: `RMS² = (1/T) ∫ v² dt` by the trapezoid rule.
 #[derive(Debug, Clone, Default)]
