@@ -39,4 +39,4 @@ pub use poincare::{
     HyperplaneSection, SectionSettings, StroboscopicSection,
 };
 pub use proportion::{wilson_interval, WILSON_Z_95};
-pub use tracking::{tracking_indicators, TrackingIndicators};
+pub use tracking::{tracking_indicators, TrackingAccumulator, TrackingIndicators};
