@@ -25,8 +25,9 @@ pub enum IntegrationError {
         /// State at `tau`.
         state: Vec<f64>,
     },
-    /// More accepted + rejected steps than `max_steps`.
-    #[error("too many steps ({max_steps}) before reaching tau = {} (stopped at tau = {}, state {})", short(*.target), short(*.tau), state_list(.state))]
+    /// More accepted + rejected steps than the budget
+    /// ([`step_budget`](crate::integrate::step_budget)).
+    #[error("too many steps: the step budget of {max_steps} (1e5 per unit of tau, at least 1e6) was spent before reaching tau = {} (stopped at tau = {}, state {}); shorten the run or use parameters with slower dynamics", short(*.target), short(*.tau), state_list(.state))]
     TooManySteps {
         /// Time reached.
         tau: f64,
@@ -53,7 +54,7 @@ pub enum IntegrationError {
         step_bound: f64,
     },
     /// The pace so far projects far more steps than the budget (stopped early).
-    #[error("stopped at tau = {} after {taken} steps: at this pace reaching tau = {} takes about {projected:.1e} steps, over ten times the budget of {max_steps}; shorten the run or use gentler parameters", short(*.tau), short(*.target))]
+    #[error("stopped at tau = {} after {taken} steps: at this pace reaching tau = {} takes about {projected:.1e} steps, over ten times the step budget of {max_steps} (1e5 per unit of tau, at least 1e6); shorten the run or use parameters with slower dynamics", short(*.tau), short(*.target))]
     PaceBeyondBudget {
         /// Time reached.
         tau: f64,
@@ -65,6 +66,21 @@ pub enum IntegrationError {
         projected: f64,
         /// The step budget.
         max_steps: u64,
+    },
+    /// A velocity component passed [`VELOCITY_BOUND`](crate::integrate::VELOCITY_BOUND):
+    /// the run is diverging (stopped before it crawls to its end).
+    #[error("velocity beyond its bound at tau = {} after {steps} steps: component {component} of the state is {}, past |v| <= {} (the run diverges)", six(*.tau), six(*.value), short(*.bound))]
+    VelocityBeyondBound {
+        /// Time of the check.
+        tau: f64,
+        /// The component of the state.
+        component: usize,
+        /// Its value.
+        value: f64,
+        /// The bound.
+        bound: f64,
+        /// Steps taken by the call so far.
+        steps: u64,
     },
     /// The state (or a stage) became NaN or infinite.
     #[error("non-finite state at tau = {}: {what}{}; last finite state {}", short(*.tau), non_finite_component(*.component, .state.len()), state_list(.state))]
@@ -100,6 +116,11 @@ pub enum IntegrationError {
         /// What is allowed.
         expected: &'static str,
     },
+}
+
+/// `v` to six significant digits, in short form.
+fn six(v: f64) -> String {
+    short(format!("{v:.5e}").parse().unwrap_or(v))
 }
 
 /// A state in short form: `[0.1, -2, 3e-300]`.

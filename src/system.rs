@@ -101,6 +101,14 @@ pub trait System: Sync {
         Vec::new()
     }
 
+    /// Indices of the components that are velocities (the rates of the
+    /// positions, angles or lengths): the drivers stop a run whose velocity
+    /// passes [`VELOCITY_BOUND`](crate::integrate::VELOCITY_BOUND). Positions
+    /// are never bounded (a rotating pendulum's angle grows without end).
+    fn velocity_indices(&self) -> Vec<usize> {
+        Vec::new()
+    }
+
     /// Period of the explicit time dependence, if the system is periodically
     /// forced (`2π/Ω`). Such a system's extended phase space has one extra,
     /// exactly zero, Lyapunov exponent (the time direction).
@@ -139,6 +147,9 @@ impl<S: System + ?Sized> System for &S {
     }
     fn angle_indices(&self) -> Vec<usize> {
         (**self).angle_indices()
+    }
+    fn velocity_indices(&self) -> Vec<usize> {
+        (**self).velocity_indices()
     }
     fn forcing_period(&self) -> Option<f64> {
         (**self).forcing_period()

@@ -22,7 +22,8 @@
 //! loop: `None`. If `|L0(i∞)| ≥ 1` the delayed loop is of neutral type and
 //! unstable for every `τ > 0`: `Some(0)`.
 
-use crate::models::{DelayModel, Interface, Polynomial, TransferFunction};
+use crate::models::interface::with_turns_of;
+use crate::models::{DelayModel, Interface, Polynomial, Stability, TransferFunction};
 use num_complex::Complex64;
 use serde::Serialize;
 
@@ -225,15 +226,18 @@ pub struct InterfaceReport {
     pub denominator: Vec<f64>,
     /// The roots of `Dp`, `[re, im]`, largest real part first.
     pub poles: Vec<[f64; 2]>,
-    /// Whether every pole is in the open left half-plane (Routh–Hurwitz).
+    /// Whether every pole is in the open left half-plane, beyond its error
+    /// bound ([`Polynomial::stability`]); `false` for a pole not resolved.
     pub stable: bool,
     /// The forcing frequency `Ω`.
     pub omega: f64,
     /// `|T(iΩ)| − 1`.
     pub magnitude_error: f64,
-    /// `arg T(iΩ)`, rad.
+    /// `arg T(iΩ)`, rad, with the delay's whole turns
+    /// ([`Interface::unwrapped_phase`]).
     pub phase: f64,
-    /// `−arg T(iΩ)/Ω`: the delay a pure time shift with this phase would have.
+    /// `−arg T(iΩ)/Ω` (the phase with its turns): the delay a pure time
+    /// shift with this phase would have.
     pub equivalent_delay: f64,
     /// Gain margin of the loop ([`MarginLoop`]), with the delay as modelled:
     /// the smallest over its phase crossovers.
@@ -254,7 +258,8 @@ pub struct InterfaceReport {
     /// Which loop the margins are of.
     pub margin_loop: MarginLoop,
     /// Whether the hybrid linearised at rest, `DP Dp + NP Dc` (the delay as
-    /// its Padé approximant), is stable; `null` without a hybrid loop.
+    /// its Padé approximant), has no root in the right half-plane (an
+    /// undamped mode on the axis counts as stable); `null` without a hybrid loop.
     pub hybrid_stable: Option<bool>,
     /// The delay `τd` of the parts.
     pub delay: f64,
@@ -281,6 +286,7 @@ pub fn interface_report(
 ) -> InterfaceReport {
     let descending = |p: &Polynomial| p.coefficients.iter().rev().copied().collect::<Vec<_>>();
     let t = interface.frequency_response(omega);
+    let phase = interface.unwrapped_phase(omega);
     let servo = interface.servo_loop();
     let servo_l = |w: f64| servo.eval(Complex64::new(0.0, w));
     let servo_margins = margins(&servo_l, scan);
@@ -297,14 +303,27 @@ pub fn interface_report(
                 let s = Complex64::new(0.0, w);
                 k.eval(s) * t0.eval(s) * p.eval(s)
             };
-            let crossover = if characteristic.is_hurwitz() {
+            // A simple root exactly at 0 (an undamped rigid mode) is there at
+            // every delay: the critical delay is that of the other roots.
+            let free_stable = matches!(
+                characteristic.stability(),
+                Stability::Stable | Stability::Marginal
+            );
+            let crossover = if free_stable {
                 critical_crossover(&no_delay, scan)
             } else {
                 Some((0.0, f64::INFINITY))
             };
             let mut m = margins(&with_delay, scan);
             if let Some((_, w)) = crossover.filter(|c| c.1.is_finite()) {
-                m.phase_margin = Some(margin_angle(with_delay(w)));
+                // The delay's whole turns kept: past the critical delay the
+                // margin is negative however many turns the delay lags by
+                // (`PM/ω = critical delay − delay`), not wrapped back positive.
+                let delay_free = margin_angle(no_delay(w));
+                m.phase_margin = Some(with_turns_of(
+                    margin_angle(with_delay(w)),
+                    delay_free + interface.delay.unwrapped_phase(w),
+                ));
                 m.gain_crossover = Some(w);
             }
             let full = p.den.mul(&interface.d_p).add(&p.num.mul(&interface.d_c));
@@ -312,7 +331,10 @@ pub fn interface_report(
                 MarginLoop::Hybrid,
                 m,
                 crossover.map(|c| c.0),
-                Some(full.is_hurwitz()),
+                Some(matches!(
+                    full.stability(),
+                    Stability::Stable | Stability::Marginal
+                )),
             )
         }
         None => (MarginLoop::Servo, servo_margins, None, None),
@@ -338,8 +360,8 @@ pub fn interface_report(
         stable: interface.d_p.is_hurwitz(),
         omega,
         magnitude_error: t.norm() - 1.0,
-        phase: t.arg(),
-        equivalent_delay: -t.arg() / omega,
+        phase,
+        equivalent_delay: -phase / omega,
         gain_margin: m.gain_margin,
         phase_margin: m.phase_margin,
         critical_delay: critical,

@@ -6,6 +6,7 @@ use super::out::Output;
 use anyhow::{Context, Result};
 use clap::Args;
 use hybridsim::analysis::frequency::{bode, interface_report, log_frequencies, Scan};
+use hybridsim::models::registry::short;
 use hybridsim::models::{Interface, SplitSystem};
 use hybridsim::output::bode::{bode_csv, bode_figure, report_text};
 use std::path::PathBuf;
@@ -26,13 +27,19 @@ pub struct InterfaceArgs {
     /// Lowest frequency of the Bode data.
     #[arg(long, default_value_t = 1e-2, allow_hyphen_values = true)]
     omega_min: f64,
-    /// Highest frequency of the Bode data.
+    /// Highest frequency of the Bode data, at most 1e12.
     #[arg(long, default_value_t = 1e4, allow_hyphen_values = true)]
     omega_max: f64,
     /// Number of Bode frequencies (log-spaced), 2 to 100000.
     #[arg(long, default_value_t = 400)]
     points: usize,
 }
+
+/// The highest Bode frequency: past it a loop of relative degree 20 (a
+/// Padé-10 delay behind a compensated PID loop) has `|T(iω)|` near the
+/// smallest double, and the model's time scales (its fastest poles) are
+/// decades below it.
+const MAX_BODE_FREQUENCY: f64 = 1e12;
 
 /// The report, the Bode data and the figure's title for model `p`.
 fn report_of<M: SplitSystem>(
@@ -58,6 +65,19 @@ fn report_of<M: SplitSystem>(
     );
     let omegas = log_frequencies(a.omega_min, a.omega_max, a.points);
     let points = bode(|w| interface.frequency_response(w), &omegas);
+    if let Some(p) = points
+        .iter()
+        .find(|p| !(p.magnitude_db.is_finite() && p.phase.is_finite()))
+    {
+        return Err(UsageError(format!(
+            "invalid --omega-max {}: T(iω) is not representable in floating point at ω = {} \
+             (|T| = {}); lower --omega-max",
+            short(a.omega_max),
+            short(p.omega),
+            short(p.magnitude)
+        ))
+        .into());
+    }
     Ok((
         report,
         points,
@@ -73,10 +93,12 @@ pub fn run(a: InterfaceArgs) -> Result<()> {
         ))
         .into());
     }
-    if !(a.omega_max > a.omega_min && a.omega_max.is_finite()) {
+    if !(a.omega_max > a.omega_min && a.omega_max <= MAX_BODE_FREQUENCY) {
         return Err(UsageError(format!(
-            "invalid --omega-max {}: expected a finite number > --omega-min {}",
-            a.omega_max, a.omega_min
+            "invalid --omega-max {}: expected a number > --omega-min {} and at most {}",
+            short(a.omega_max),
+            short(a.omega_min),
+            short(MAX_BODE_FREQUENCY)
         ))
         .into());
     }

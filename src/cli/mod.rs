@@ -55,7 +55,7 @@ pub const EXIT_FAILURE: u8 = 1;
 /// # Errors
 /// Anything that stops the command; the caller maps it to an exit code with [`exit_code`].
 pub fn run(cli: Cli) -> Result<()> {
-    match cli.command {
+    let result = match cli.command {
         Command::Simulate(a) => simulate::run(a)
             .map_err(|e| args::in_flag_terms(e, &[&args::COMMON_FLAGS, &[("dt_out", "--dt-out")]])),
         Command::Compare(a) => compare::run(a),
@@ -65,7 +65,35 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Study(a) => study::run(a),
         Command::Merge(a) => study::run_merge(a),
         Command::Interface(a) => interface::run(a),
-    }
+    };
+    result.map_err(with_budget_hint)
+}
+
+/// A run stopped by its step budget or velocity bound, with the flags that
+/// change it: the library states the budget, the command line names the
+/// inputs (exit 2: the inputs ask for more than a run may take).
+fn with_budget_hint(err: anyhow::Error) -> anyhow::Error {
+    use hybridsim::IntegrationError as E;
+    let budget = err.chain().find_map(|c| {
+        c.downcast_ref::<E>()
+            .or_else(|| match c.downcast_ref::<hybridsim::Error>() {
+                Some(hybridsim::Error::Integration(e)) => Some(e),
+                _ => None,
+            })
+    });
+    let hint = match budget {
+        Some(E::TooManySteps { .. } | E::PaceBeyondBudget { .. }) => {
+            "the steps grow with --t-end and with the fastest time scale of the inputs \
+             (a forcing --omega, a stiff interface, a --delay past its critical value: see \
+             `hybridsim interface`)"
+        }
+        Some(E::VelocityBeyondBound { .. }) => {
+            "the hybrid diverges: keep --delay below its critical value (`hybridsim \
+             interface`) or lower the forcing --mu-bar"
+        }
+        _ => return err,
+    };
+    args::UsageError(format!("{err:#}; {hint}")).into()
 }
 
 /// Worker threads from `--jobs` (default: all cores).
@@ -99,7 +127,10 @@ pub fn exit_code(err: &anyhow::Error) -> u8 {
                 | hybridsim::Error::UnstableHybrid { .. } => EXIT_USAGE,
                 hybridsim::Error::Integration(
                     hybridsim::IntegrationError::InvalidSetting { .. }
-                    | hybridsim::IntegrationError::BeyondStabilityBudget { .. },
+                    | hybridsim::IntegrationError::BeyondStabilityBudget { .. }
+                    | hybridsim::IntegrationError::TooManySteps { .. }
+                    | hybridsim::IntegrationError::PaceBeyondBudget { .. }
+                    | hybridsim::IntegrationError::VelocityBeyondBound { .. },
                 ) => EXIT_USAGE,
                 hybridsim::Error::Interrupted => EXIT_INTERRUPTED,
                 _ => EXIT_FAILURE,
@@ -111,6 +142,9 @@ pub fn exit_code(err: &anyhow::Error) -> u8 {
                 e,
                 hybridsim::IntegrationError::InvalidSetting { .. }
                     | hybridsim::IntegrationError::BeyondStabilityBudget { .. }
+                    | hybridsim::IntegrationError::TooManySteps { .. }
+                    | hybridsim::IntegrationError::PaceBeyondBudget { .. }
+                    | hybridsim::IntegrationError::VelocityBeyondBound { .. }
             ) {
                 EXIT_USAGE
             } else {

@@ -121,11 +121,21 @@ enum Format {
 pub fn run(a: SimulateArgs) -> Result<()> {
     // The parameters and the interface first: with `--delay-model exact` the
     // hybrid is the method-of-steps one, which the ODE hybrid's checks refuse.
-    let checked = a.model.choice_checked(false)?;
+    let checked = if a.system.which().hybrid() {
+        a.model.choice_checked(false)?
+    } else {
+        a.model.choice_ranges()?
+    };
     if with_model!(checked, p => p.wants_exact_delay()) {
         return run_exact_delay(&a, checked);
     }
-    let choice = a.model.choice()?;
+    let which = a.system.which();
+    // The hybrid's checks (the interface, its stability) only when it runs.
+    let choice = if which.hybrid() {
+        a.model.choice()?
+    } else {
+        a.model.choice_ranges()?
+    };
     let settings = SimulationSettings {
         t_start: 0.0,
         t_end: a.t_end,
@@ -134,7 +144,6 @@ pub fn run(a: SimulateArgs) -> Result<()> {
         tolerances: a.solver.tolerances(),
         initial: a.initial.initial_state(),
     };
-    let which = a.system.which();
     if a.tracking && !which.hybrid() {
         anyhow::bail!(hybridsim::Error::invalid(
             "--tracking",

@@ -111,6 +111,7 @@ pub(crate) struct Start {
     t0: f64,
     options: StepperOptions,
     caps: Vec<f64>,
+    velocities: Vec<usize>,
 }
 
 impl Start {
@@ -138,6 +139,7 @@ impl Start {
             t0,
             options,
             caps: control::angle_caps(system),
+            velocities: system.velocity_indices(),
         };
         Ok((start, z))
     }
@@ -156,6 +158,8 @@ pub struct Adaptive<M> {
     landing: Landing,
     /// Magnitude caps of the error norm (π for angles; see [`control::error_norm`]).
     caps: Vec<f64>,
+    /// The system's velocity components ([`System::velocity_indices`]).
+    velocities: Vec<usize>,
     t: f64,
     t_prev: f64,
     /// Magnitude of the next step to try (`None`: choose it afresh).
@@ -177,6 +181,7 @@ impl<M: Method> Adaptive<M> {
             options: start.options,
             landing,
             caps: start.caps,
+            velocities: start.velocities,
             t: start.t0,
             t_prev: start.t0,
             h_next: None,
@@ -443,6 +448,10 @@ impl<M: Method> Stepper for Adaptive<M> {
 
     fn max_steps(&self) -> u64 {
         self.options.max_steps
+    }
+
+    fn velocity_indices(&self) -> &[usize] {
+        &self.velocities
     }
 
     fn stable_step_bound(&self) -> Option<f64> {

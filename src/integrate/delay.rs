@@ -297,6 +297,9 @@ impl<S: System> System for DelayedSystem<S> {
     fn angle_indices(&self) -> Vec<usize> {
         self.system.angle_indices()
     }
+    fn velocity_indices(&self) -> Vec<usize> {
+        self.system.velocity_indices()
+    }
     fn forcing_period(&self) -> Option<f64> {
         self.system.forcing_period()
     }
@@ -432,13 +435,27 @@ impl<'a, S: System> DelayRun<'a, S> {
         Ok(())
     }
 
+    /// The run's budget over its whole span from the history's start to
+    /// `target` ([`step_budget`](super::step_budget)), its pace
+    /// ([`check_pace`](super::check_pace)) and its velocities
+    /// ([`VELOCITY_BOUND`](super::VELOCITY_BOUND)).
     fn check_budget(&self, target: f64) -> Result<()> {
         let s = self.stats();
-        if s.accepted + s.rejected >= self.options.max_steps {
+        let taken = s.accepted + s.rejected;
+        let t0 = self.system.read().t0;
+        let max_steps = super::step_budget(self.options.max_steps, target - t0);
+        super::driver::check_velocity(
+            self.stepper.velocity_indices(),
+            self.stepper.state(),
+            self.stepper.t(),
+            taken,
+        )?;
+        super::check_pace(taken, max_steps, t0, self.stepper.t(), target)?;
+        if taken >= max_steps {
             return Err(IntegrationError::TooManySteps {
                 tau: self.stepper.t(),
                 target,
-                max_steps: self.options.max_steps,
+                max_steps,
                 state: self.stepper.state().to_vec(),
             }
             .into());

@@ -74,11 +74,70 @@ pub(crate) fn stats_since(now: StepStats, start: StepStats) -> StepStats {
     }
 }
 
+/// Steps (accepted + rejected) a run may take per unit of τ, on average over
+/// its span: the paper's hybrid takes ≈ 36 per unit with Rodas5P and ≈ 900
+/// with DP5, a Padé-10 delay or the RTHS benchmark actuator a few thousand;
+/// a run that needs more than 10⁵ is resolving a time scale below 10⁻⁵ (a
+/// forcing `Ω` near 10⁶, a diverging hybrid) and is stopped with
+/// [`IntegrationError::TooManySteps`] or, early, [`IntegrationError::PaceBeyondBudget`].
+pub const STEPS_PER_UNIT_TIME: f64 = 1e5;
+
+/// The least budget of any driver call (for short spans, whose start-up
+/// transient is a large share of the work).
+pub const MIN_STEP_BUDGET: u64 = 1_000_000;
+
+/// The largest velocity component ([`crate::System::velocity_indices`]) a run
+/// may reach, `|θ′| ≤ 10⁶` in non-dimensional units (the range of the
+/// parameters and initial states): a rotation at 10⁶ needs more than the
+/// [`STEPS_PER_UNIT_TIME`] budget to resolve its turns (≈ 10 steps per turn
+/// at the least, 1.6·10⁶ per unit of τ), so the bound stops only runs the
+/// budget would stop later, with [`IntegrationError::VelocityBeyondBound`].
+/// Positions are not bounded: rotating orbits are legitimate.
+pub const VELOCITY_BOUND: f64 = 1e6;
+
+/// The step budget of a call spanning `span` units of τ:
+/// `min(max_steps, max(MIN_STEP_BUDGET, STEPS_PER_UNIT_TIME · |span|))`.
+pub fn step_budget(max_steps: u64, span: f64) -> u64 {
+    let scaled = (STEPS_PER_UNIT_TIME * span.abs()).ceil();
+    let scaled = if scaled.is_finite() && scaled < u64::MAX as f64 {
+        scaled as u64
+    } else {
+        u64::MAX
+    };
+    max_steps.min(MIN_STEP_BUDGET.max(scaled))
+}
+
+/// Stop a run whose velocity component passes [`VELOCITY_BOUND`].
+///
+/// # Errors
+/// [`IntegrationError::VelocityBeyondBound`].
+pub(crate) fn check_velocity(
+    velocities: &[usize],
+    state: &[f64],
+    tau: f64,
+    steps: u64,
+) -> Result<(), IntegrationError> {
+    for &i in velocities {
+        let v = state.get(i).copied().unwrap_or(0.0);
+        if v.is_finite() && v.abs() > VELOCITY_BOUND {
+            return Err(IntegrationError::VelocityBeyondBound {
+                tau,
+                component: i,
+                value: v,
+                bound: VELOCITY_BOUND,
+                steps,
+            });
+        }
+    }
+    Ok(())
+}
+
 /// Step budget of one driver call, counted from the stepper's state at the start.
 pub(crate) struct Budget {
     start: u64,
     max_steps: u64,
     t_start: f64,
+    velocities: Vec<usize>,
 }
 
 impl Budget {
@@ -90,16 +149,19 @@ impl Budget {
         ensure_reachable(stepper, target)?;
         Ok(Budget {
             start: steps(&stepper.stats()),
-            max_steps: stepper.max_steps(),
+            max_steps: step_budget(stepper.max_steps(), target - stepper.t()),
             t_start: stepper.t(),
+            velocities: stepper.velocity_indices().to_vec(),
         })
     }
 
     /// # Errors
     /// [`IntegrationError::TooManySteps`] once the budget is spent;
-    /// [`IntegrationError::PaceBeyondBudget`] (see [`check_pace`]).
+    /// [`IntegrationError::PaceBeyondBudget`] (see [`check_pace`]);
+    /// [`IntegrationError::VelocityBeyondBound`] (see [`VELOCITY_BOUND`]).
     pub(crate) fn check(&self, stepper: &dyn Stepper, target: f64) -> Result<(), IntegrationError> {
         let taken = steps(&stepper.stats()) - self.start;
+        check_velocity(&self.velocities, stepper.state(), stepper.t(), taken)?;
         check_pace(taken, self.max_steps, self.t_start, stepper.t(), target)?;
         if taken >= self.max_steps {
             return Err(IntegrationError::TooManySteps {
@@ -167,12 +229,13 @@ pub fn ensure_reachable(stepper: &dyn Stepper, target: f64) -> Result<(), Integr
         return Ok(());
     };
     let steps_needed = (target - stepper.t()).abs() / step_bound;
-    if steps_needed > stepper.max_steps() as f64 {
+    let max_steps = step_budget(stepper.max_steps(), target - stepper.t());
+    if steps_needed > max_steps as f64 {
         return Err(IntegrationError::BeyondStabilityBudget {
             tau: stepper.t(),
             target,
             steps_needed,
-            max_steps: stepper.max_steps(),
+            max_steps,
             step_bound,
         });
     }

@@ -44,8 +44,9 @@ use serde::{Deserialize, Serialize};
 
 pub(crate) use driver::check_pace;
 pub use driver::{
-    ensure_reachable, integrate_to, sample_at, sample_at_interruptible, stroboscopic_times,
-    uniform_times, Trajectory,
+    ensure_reachable, integrate_to, sample_at, sample_at_interruptible, step_budget,
+    stroboscopic_times, uniform_times, Trajectory, MIN_STEP_BUDGET, STEPS_PER_UNIT_TIME,
+    VELOCITY_BOUND,
 };
 pub use events::{find_events, locate_events, Crossing, Event, EventAction};
 
@@ -117,7 +118,8 @@ pub struct StepperOptions {
     pub h_init: Option<f64>,
     /// Largest step size allowed (absolute value).
     pub h_max: f64,
-    /// Budget of steps (accepted + rejected) for one `integrate_to`/`sample_at` call.
+    /// The most steps (accepted + rejected) one `integrate_to`/`sample_at`
+    /// call may take; the call's budget is [`step_budget`] of it and the span.
     pub max_steps: u64,
     /// Whether the tangent columns take part in the error estimate.
     /// On by default: the Lyapunov exponents are only as accurate as the tangent flow.
@@ -224,8 +226,14 @@ pub trait Stepper {
     fn interpolate(&self, t: f64, out: &mut [f64]);
     /// Work done so far.
     fn stats(&self) -> StepStats;
-    /// Step budget of one driver call.
+    /// The most steps one driver call may take, whatever its span (the
+    /// drivers' budget is [`step_budget`] of it and the span).
     fn max_steps(&self) -> u64;
+    /// The state's velocity components, which the drivers bound by
+    /// [`VELOCITY_BOUND`] ([`System::velocity_indices`]).
+    fn velocity_indices(&self) -> &[usize] {
+        &[]
+    }
     /// An upper bound on any step the method can take stably on this system,
     /// if one is known (explicit methods on a system with a constant trace);
     /// the drivers refuse a span that would need more than the budget.

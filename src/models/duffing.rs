@@ -273,6 +273,10 @@ impl System for DuffingReference {
         vec!["x".into(), "v".into()]
     }
 
+    fn velocity_indices(&self) -> Vec<usize> {
+        vec![1]
+    }
+
     fn forcing_period(&self) -> Option<f64> {
         Some(std::f64::consts::TAU / self.omega)
     }
@@ -588,6 +592,11 @@ impl System for DuffingHybrid {
             });
         }
         names
+    }
+
+    /// `v_c` and `v_p` (the layout's pieces).
+    fn velocity_indices(&self) -> Vec<usize> {
+        vec![1, 3]
     }
 
     fn forcing_period(&self) -> Option<f64> {

@@ -447,6 +447,11 @@ impl<P: ComputedPiece> System for ExactDelayHybrid<P> {
         }
         names
     }
+    /// `v_c`, the computed piece's velocity (the physical piece's is an
+    /// output of the delayed servo, not a state).
+    fn velocity_indices(&self) -> Vec<usize> {
+        vec![1]
+    }
     fn forcing_period(&self) -> Option<f64> {
         Some(self.piece.forcing_period())
     }

@@ -451,6 +451,11 @@ impl System for HybridPendulum {
         vec![0, 2]
     }
 
+    /// `θc′` and `θp′` (the layout's pieces; `θp″` and beyond are the interface's states).
+    fn velocity_indices(&self) -> Vec<usize> {
+        vec![1, 3]
+    }
+
     fn forcing_period(&self) -> Option<f64> {
         Some(self.forcing.period())
     }

@@ -13,6 +13,7 @@
 
 use super::parts::{ActuatorKind, CompensatorKind, ControllerKind, DelayModel, RthsActuator};
 use super::registry::{Choice, ParameterSet};
+pub use super::roots::Stability;
 use crate::error::{Error, Result};
 use crate::models::registry::short;
 use num_complex::Complex64;
@@ -76,72 +77,18 @@ impl Polynomial {
             .fold(Complex64::new(0.0, 0.0), |acc, &a| acc * s + a)
     }
 
-    /// All complex roots, by the Weierstrass (Durand–Kerner) iteration.
-    ///
-    /// The polynomial is first rescaled, `s = ρ u` with ρ the Fujiwara bound
-    /// of the roots' moduli (`2 max_j |a_j/a_m|^{1/(m−j)}`; Marden,
-    /// *Geometry of Polynomials*, §27), so that the roots lie in the unit disc
-    /// and coefficients spanning many decades (a Padé delay's) neither
-    /// overflow nor swamp the iteration; roots are returned sorted by real
-    /// part, largest first.
+    /// All complex roots ([`roots::roots`](super::roots::roots): the
+    /// Ehrlich–Aberth iteration from the Newton polygon, exact zeros for zero
+    /// lowest coefficients, conjugate pairs exact), sorted by real part,
+    /// largest first; of a pair, the member with the negative imaginary part first.
     pub fn roots(&self) -> Vec<Complex64> {
-        let m = self.degree();
-        if m == 0 {
-            return Vec::new();
-        }
-        let lead = self.coefficients[m];
-        let rho = 2.0
-            * (0..m)
-                .map(|j| {
-                    (self.coefficients[j] / lead)
-                        .abs()
-                        .powf(1.0 / (m - j) as f64)
-                })
-                .fold(0.0f64, f64::max);
-        let rho = if rho.is_finite() && rho > 0.0 {
-            rho
-        } else {
-            1.0
-        };
-        // b_j = a_j ρ^j / (a_m ρ^m), monic in u.
-        let monic: Vec<f64> = (0..=m)
-            .map(|j| self.coefficients[j] / lead * rho.powi(j as i32 - m as i32))
-            .collect();
-        let p = Polynomial {
-            coefficients: monic,
-        };
-        let seed = Complex64::new(0.4, 0.9);
-        let mut z: Vec<Complex64> = (0..m).map(|k| seed.powu(k as u32)).collect();
-        for _ in 0..2000 {
-            let mut change: f64 = 0.0;
-            for i in 0..m {
-                let mut denom = Complex64::new(1.0, 0.0);
-                for j in 0..m {
-                    if i != j {
-                        denom *= z[i] - z[j];
-                    }
-                }
-                let delta = p.eval(z[i]) / denom;
-                z[i] -= delta;
-                change = change.max(delta.norm() / (1.0 + z[i].norm()));
-            }
-            if change < 1e-15 {
-                break;
-            }
-        }
-        let mut z: Vec<Complex64> = z.into_iter().map(|u| u * rho).collect();
-        z.sort_by(|a, b| b.re.total_cmp(&a.re));
-        // A conjugate pair's real parts agree only to rounding: list the
-        // member with the negative imaginary part first, whichever the
-        // iteration found first.
-        for i in 1..z.len() {
-            let (a, b) = (z[i - 1], z[i]);
-            let pair = (a - b.conj()).norm() <= 1e-9 * (1.0 + a.norm());
-            if pair && a.im > b.im {
-                z.swap(i - 1, i);
-            }
-        }
-        z
+        super::roots::roots(&self.coefficients)
+    }
+
+    /// Where the roots lie, as far as the coefficients' accuracy can tell
+    /// ([`roots::stability`](super::roots::stability)).
+    pub fn stability(&self) -> Stability {
+        super::roots::stability(&self.coefficients)
     }
 
     /// The derivative `Σ i a_i s^{i−1}`.
@@ -159,35 +106,14 @@ impl Polynomial {
         )
     }
 
-    /// Whether all roots lie in the open left half-plane, by the Routh–Hurwitz
-    /// criterion (exact sign test on the Routh array; no root finding).
+    /// Whether every root lies in the open left half-plane, farther from the
+    /// imaginary axis than its error bound ([`Stability::Stable`]).
+    ///
+    /// Decided on the roots rather than by a Routh array: with coefficients
+    /// spanning many decades (a Padé delay's `c_j τd^j`) the array's
+    /// subtractions cancel and its signs are rounding noise.
     pub fn is_hurwitz(&self) -> bool {
-        let m = self.degree();
-        if m == 0 {
-            return self.coefficients[0] != 0.0;
-        }
-        // Normalise the sign of the leading coefficient.
-        let sign = self.coefficients[m].signum();
-        let desc: Vec<f64> = self.coefficients.iter().rev().map(|a| a * sign).collect();
-        if desc.iter().any(|&a| a <= 0.0) {
-            return false;
-        }
-        let mut row0: Vec<f64> = desc.iter().step_by(2).copied().collect();
-        let mut row1: Vec<f64> = desc.iter().skip(1).step_by(2).copied().collect();
-        for _ in 0..m {
-            if row1.is_empty() {
-                break;
-            }
-            if row1[0] <= 0.0 {
-                return false;
-            }
-            let next: Vec<f64> = (0..row0.len().saturating_sub(1))
-                .map(|j| row0[j + 1] - row0[0] * row1.get(j + 1).copied().unwrap_or(0.0) / row1[0])
-                .collect();
-            row0 = row1;
-            row1 = next;
-        }
-        true
+        self.stability() == Stability::Stable
     }
 }
 
@@ -241,8 +167,23 @@ impl TransferFunction {
     }
 
     /// Value at a complex frequency `s`.
+    ///
+    /// For `|s| > 1` both polynomials are evaluated reversed at `w = 1/s`,
+    /// `num(s)/den(s) = s^{n−d} · (Σ a_j w^{n−j}) / (Σ b_j w^{d−j})`, so that
+    /// no power `s^j` overflows: at `|s| = 10¹²` a degree-16 denominator's
+    /// highest term alone would be `10¹⁹²` times its coefficient.
     pub fn eval(&self, s: Complex64) -> Complex64 {
-        self.num.eval(s) / self.den.eval(s)
+        if s.norm() <= 1.0 {
+            return self.num.eval(s) / self.den.eval(s);
+        }
+        let w = s.inv();
+        let reversed = |p: &Polynomial| {
+            p.coefficients
+                .iter()
+                .fold(Complex64::new(0.0, 0.0), |acc, &a| acc * w + a)
+        };
+        let shift = self.num.degree() as i32 - self.den.degree() as i32;
+        s.powi(shift) * (reversed(&self.num) / reversed(&self.den))
     }
 
     /// The same transfer function with a common factor `s^k` of numerator and
@@ -385,7 +326,11 @@ impl Compensator {
     }
 }
 
-/// The actuator delay `e^{−s τd}` between the controller's command and the actuator.
+/// The actuator delay `e^{−s τd}` on the command: the servo loop `C G`
+/// answers the (compensated) reference read `τd` in the past,
+/// `θp = T0(s) e^{−sτd} K(s) θc` with `T0 = C G/(1 + C G)`; the delay is
+/// outside the loop, not between the controller and the actuator (see
+/// [`DelaySplit`] and [`Interface::from_parts`]: `T = K P T0`).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Delay {
     /// `τd ≥ 0` (non-dimensional time).
@@ -408,6 +353,31 @@ impl Delay {
     /// ([`parts::pade_delay`](super::parts::pade_delay)); exactly `1` at `τd = 0`.
     pub fn transfer_function(&self) -> TransferFunction {
         super::parts::pade_delay(self.tau, self.pade_order)
+    }
+
+    /// The phase of [`Delay::response`] at `iω`, continuous in `ω` from
+    /// `0` at `ω = 0` (not wrapped into `(−π, π]`): `−ωτd` exactly; for the
+    /// Padé model `P = P_K(−sτd)/P_K(sτd)`, `arg P(iω) = −2 arg P_K(iωτd)`
+    /// with `arg P_K(iy) = Σ_k [arg(iy − x_k) − arg(−x_k)]` over the roots
+    /// `x_k` of `P_K` (all in the left half-plane, so each term stays in
+    /// `(−π, π)`): it tends to `−Kπ` as `ωτd → ∞`, where the exact phase
+    /// grows without end.
+    pub fn unwrapped_phase(&self, omega: f64) -> f64 {
+        if self.tau == 0.0 {
+            return 0.0;
+        }
+        match self.model {
+            DelayModel::Exact => -omega * self.tau,
+            DelayModel::Pade => {
+                let y = Complex64::new(0.0, omega * self.tau);
+                let p_k = super::parts::pade_delay(1.0, self.pade_order).den;
+                -2.0 * p_k
+                    .roots()
+                    .iter()
+                    .map(|x| (y - x).arg() - (-x).arg())
+                    .sum::<f64>()
+            }
+        }
     }
 
     /// `e^{−iωτd}` exactly, or its Padé approximant at `iω`, as the model says.
@@ -623,6 +593,11 @@ pub struct DelayedLoop {
 /// 200 points per decade, each bracket refined by bisection.
 const CROSSOVER_SCAN: (f64, f64, usize) = (1e-4, 1e6, 200);
 
+/// Predictor–corrector steps [`DelayedLoop`]'s continuation may take (each
+/// at most `0.02/|s|` in τ): past them the root is reported as not located
+/// (`NaN`) rather than followed for minutes.
+const CONTINUATION_STEPS: usize = 200_000;
+
 impl DelayedLoop {
     fn l0(&self, omega: f64) -> Complex64 {
         let s = Complex64::new(0.0, omega);
@@ -661,11 +636,16 @@ impl DelayedLoop {
     }
 
     /// The smallest delay at which a root crosses into the right half-plane
-    /// from a stable delay-free loop (`0` when `D + N` is not Hurwitz or
-    /// `|L0(i∞)| ≥ 1`; `None` when no delay destabilises it).
+    /// from a stable delay-free loop (`0` when `D + N` has a root in the
+    /// right half-plane or `|L0(i∞)| ≥ 1`; `None` when no delay destabilises
+    /// it). A neutral root exactly at `s = 0` (`D(0) = N(0) = 0`, a rigid
+    /// mode) is a root of `D + N e^{−sτ}` at every delay and does not count.
     pub fn critical_delay(&self) -> Option<f64> {
         let (_, hi, _) = CROSSOVER_SCAN;
-        if !self.d.add(&self.n).is_hurwitz() || self.l0(hi).norm() >= 1.0 {
+        let free = self.d.add(&self.n).stability();
+        if matches!(free, Stability::Unstable(_) | Stability::Undetermined)
+            || self.l0(hi).norm() >= 1.0
+        {
             return Some(0.0);
         }
         self.crossings()
@@ -675,42 +655,51 @@ impl DelayedLoop {
     }
 
     /// A root with `Re s > 0` at delay `τ`, if there is one: counted as in
-    /// the type's docs, then continued in `τ` (predictor `ds/dτ = −f_τ/f_s`,
-    /// Newton corrector) from the delay-free root or the crossing it came
-    /// from; `NaN` if the continuation fails.
+    /// the type's docs (the crossings below `τ` in closed form, however
+    /// large `τ`), then continued in `τ` (predictor `ds/dτ = −f_τ/f_s`,
+    /// Newton corrector) from the delay-free root or, past the crossings, from
+    /// the latest destabilising crossing below `τ` (the shortest way, at most
+    /// one period `2π/ω_i` of continuation); `NaN` if the continuation fails.
     pub fn unstable_root(&self, tau: f64) -> Option<Complex64> {
         let (_, hi, _) = CROSSOVER_SCAN;
         let free = self.d.add(&self.n);
-        let free_roots = free.roots();
-        let mut unstable = free_roots.iter().filter(|z| z.re > 0.0).count() as i64;
-        let mut start = free_roots
-            .first()
-            .copied()
-            .filter(|z| z.re > 0.0)
-            .map(|z| (z, 0.0));
+        let free_unstable = super::roots::right_half_plane(&free.coefficients);
+        let mut unstable = free_unstable.len() as f64;
         if self.l0(hi).norm() >= 1.0 {
             return Some(Complex64::new(f64::NAN, f64::NAN));
         }
+        let mut latest: Option<(Complex64, f64)> = None;
         for (w, phi, destabilising) in self.crossings() {
-            let mut k = 0.0;
-            while (phi + std::f64::consts::TAU * k) / w < tau {
-                let at = (phi + std::f64::consts::TAU * k) / w;
-                if destabilising {
-                    unstable += 2;
-                    if start.is_none_or(|(_, t)| at < t) {
-                        start = Some((Complex64::new(0.0, w), at));
-                    }
-                } else {
-                    unstable -= 2;
+            // Crossings at τ_k = (φ + 2πk)/ω < τ: k = 0, …, count − 1.
+            let count = ((tau * w - phi) / std::f64::consts::TAU).ceil().max(0.0);
+            if count == 0.0 {
+                continue;
+            }
+            if destabilising {
+                unstable += 2.0 * count;
+                let at = (phi + std::f64::consts::TAU * (count - 1.0)) / w;
+                if latest.is_none_or(|(_, t)| at > t) {
+                    latest = Some((Complex64::new(0.0, w), at));
                 }
-                k += 1.0;
+            } else {
+                unstable -= 2.0 * count;
             }
         }
-        if unstable <= 0 {
+        if unstable <= 0.0 {
             return None;
         }
-        let (s0, t0) = start.unwrap_or((Complex64::new(f64::NAN, f64::NAN), tau));
-        Some(self.continue_root(s0, t0, tau))
+        let start = match (free_unstable.first(), latest) {
+            (_, Some(crossing)) => crossing,
+            (Some(&z), None) => (z, 0.0),
+            (None, None) => (Complex64::new(f64::NAN, f64::NAN), tau),
+        };
+        let s = self.continue_root(start.0, start.1, tau);
+        if let (false, Some(&z), Some(_)) = (s.re > 0.0, free_unstable.first(), latest) {
+            // The latest crossing's root may have gone back left; the
+            // delay-free one, followed all the way, is the other witness.
+            return Some(self.continue_root(z, 0.0, tau));
+        }
+        Some(s)
     }
 
     /// Follow the root `s0` of `f(s, τ) = D(s) + N(s) e^{−sτ}` at `τ = t0` to `τ = t1`.
@@ -725,7 +714,12 @@ impl DelayedLoop {
             (f, f_s, f_t)
         };
         let (mut s, mut t) = (s0, t0);
+        let mut steps = 0;
         while t < t1 && s.is_finite() {
+            steps += 1;
+            if steps > CONTINUATION_STEPS {
+                return Complex64::new(f64::NAN, f64::NAN);
+            }
             // Steps small against the root's own time scale 1/|s|.
             let h = (t1 - t).min(0.02 / s.norm().max(1.0));
             let (_, f_s, f_t) = parts(s, t);
@@ -862,6 +856,18 @@ impl Interface {
                 ),
             ));
         }
+        // Parts whose time scales are too far apart for floating point: a
+        // coefficient underflows to a subnormal (losing its digits) or a pole
+        // overflows (a lead time of 1e-308 beside the paper's loop).
+        let subnormal = |p: &Polynomial| p.coefficients.iter().any(|a| *a != 0.0 && !a.is_normal());
+        if subnormal(&d_c) || subnormal(&d_p) || d_p.roots().iter().any(|z| !z.is_finite()) {
+            return Err(Error::invalid(
+                "interface",
+                format!("T(s) = ({d_c})/({d_p}) (with {})", with()),
+                "parts whose time scales floating point can hold together: a coefficient \
+                 of T(s) is subnormal or a pole is not finite",
+            ));
+        }
         if d_p.degree() < 2 {
             return Err(Error::invalid(
                 "interface",
@@ -956,6 +962,18 @@ impl Interface {
         }
     }
 
+    /// `arg T(iω)` continued through whole turns: the wrapped
+    /// `arg T(iω)` of [`Interface::frequency_response`] plus the turns that
+    /// the delay's [`Delay::unwrapped_phase`] adds to `arg(K T0)` (a delay
+    /// of 200 at `ω = 1` lags by 200 rad, not by the −0.39 of its wrapped value).
+    pub fn unwrapped_phase(&self, omega: f64) -> f64 {
+        let s = Complex64::new(0.0, omega);
+        let wrapped = self.frequency_response(omega).arg();
+        let rest =
+            (self.compensator.transfer_function().eval(s) * self.servo_closed_loop().eval(s)).arg();
+        with_turns_of(wrapped, rest + self.delay.unwrapped_phase(omega))
+    }
+
     /// The parts around the delay, for an exact-delay integrator ([`DelaySplit`]).
     pub fn delay_split(&self) -> DelaySplit {
         DelaySplit {
@@ -996,7 +1014,7 @@ impl Interface {
     /// paper's interface) where gravity does not matter, so the two agree on it.
     ///
     /// The delay as modelled: the Padé model's `T` is rational (`Dc`, `Dp`
-    /// carry the approximant) and Routh–Hurwitz decides; the exact delay's
+    /// carry the approximant) and its roots decide ([`Polynomial::stability`]); the exact delay's
     /// `D(s) + N(s) e^{−sτd} = 0` (`D = D∞ Dk Dp0`, `N = N∞ Nk Nc0`) by
     /// counting root crossings ([`DelayedLoop`]).
     ///
@@ -1014,9 +1032,13 @@ impl Interface {
                     .den
                     .mul(&self.d_p)
                     .add(&inertial.num.mul(&self.d_c));
-                let pole = (!characteristic.is_hurwitz())
-                    .then(|| characteristic.roots().first().copied())
-                    .flatten();
+                // A simple root exactly at 0 (no damping, `γ = 0`: `D∞ = A s`,
+                // `N∞ = B s`) is the rigid mode, a constant offset: not refused.
+                let pole = match characteristic.stability() {
+                    Stability::Stable | Stability::Marginal => None,
+                    Stability::Unstable(root) => Some(root),
+                    Stability::Undetermined => Some(Complex64::new(f64::NAN, f64::NAN)),
+                };
                 let model = if tau > 0.0 {
                     format!("Padé order {}", self.delay.pade_order)
                 } else {
@@ -1035,7 +1057,11 @@ impl Interface {
         };
         Err(Error::UnstableHybrid {
             equation: "1 + T(s) P(s) = 0 (the interface and the physical piece's inertia, linearised without gravity)".to_string(),
-            pole: complex_short(pole),
+            pole: if pole.is_finite() {
+                complex_short(pole)
+            } else {
+                "Re s > 0 (not located)".to_string()
+            },
             delay: short(tau),
             model,
             critical_delay: critical,
@@ -1193,6 +1219,13 @@ fn loop_parameters(
         Actuator::Rational(ref tf) => rational("G", tf),
     };
     format!("{c}{k}{d}, {g}")
+}
+
+/// `wrapped` plus the whole turns `2πk` that bring it nearest to `estimate`
+/// (an angle known up to rounding only modulo 2π, its turns from a continuous estimate).
+pub fn with_turns_of(wrapped: f64, estimate: f64) -> f64 {
+    let turns = ((estimate - wrapped) / std::f64::consts::TAU).round();
+    wrapped + turns * std::f64::consts::TAU
 }
 
 /// `v` rounded to `digits` significant digits.

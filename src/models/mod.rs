@@ -11,6 +11,7 @@ pub mod parameters;
 pub mod parts;
 pub mod reference;
 pub mod registry;
+pub mod roots;
 pub mod rossler;
 pub mod split;
 pub mod van_der_pol;
@@ -20,7 +21,7 @@ pub use forcing::Forcing;
 pub use hybrid::HybridPendulum;
 pub use interface::{
     Actuator, Compensator, Controller, Delay, DelaySplit, DelayedLoop, Interface, InterfaceError,
-    InterfaceParts, Polynomial, TransferFunction,
+    InterfaceParts, Polynomial, Stability, TransferFunction,
 };
 pub use lorenz::Lorenz;
 pub use parameters::Parameters;

@@ -65,6 +65,10 @@ impl System for ReferencePendulum {
         vec![0]
     }
 
+    fn velocity_indices(&self) -> Vec<usize> {
+        vec![1]
+    }
+
     fn forcing_period(&self) -> Option<f64> {
         Some(self.forcing.period())
     }

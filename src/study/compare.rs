@@ -5,11 +5,10 @@
 
 use crate::analysis::tracking_indicators;
 use crate::analysis::{
-    classify, correlation_exponent, lyapunov_dimension_with_covariance,
-    lyapunov_spectrum_with_progress, rotation, split_l2_errors, stroboscopic_section_interruptible,
-    Classification, ClassifySettings, CorrelationExponent, CorrelationSettings, LambdaEstimate,
-    LyapunovSettings, LyapunovSpectrum, PeriodicComponent, RegimeKind, Rotation, SectionSettings,
-    StroboscopicSection, TrackingIndicators,
+    classify, correlation_exponent, lyapunov_dimension_with_covariance, rotation, split_l2_errors,
+    stroboscopic_section_interruptible, Classification, ClassifySettings, CorrelationExponent,
+    CorrelationSettings, LambdaEstimate, LyapunovSettings, LyapunovSpectrum, PeriodicComponent,
+    RegimeKind, Rotation, SectionSettings, StroboscopicSection, TrackingIndicators,
 };
 use crate::error::{Error, Result};
 use crate::integrate::{Solver, Tolerances};
@@ -406,30 +405,45 @@ pub fn analyse_system<S: System>(
     // Should the spectrum fail or unwind (a caller's progress callback may
     // unwind to cancel, as the Python binding's does), the section stops too,
     // rather than running its whole span before the join returns.
+    // Should the section fail (a diverging run passing the velocity bound),
+    // the spectrum, which steps its tangent columns too, stops at its next
+    // interval rather than reaching the same failure ten times slower.
     let spectrum_failed = AtomicBool::new(false);
+    let section_failed = AtomicBool::new(false);
     let (lyap, section) = rayon::join(
         || {
             raising_on_failure(&spectrum_failed, || {
-                lyapunov_spectrum_with_progress(
+                crate::analysis::lyapunov::lyapunov_spectrum_until(
                     system,
                     0.0,
                     y0,
                     &settings.lyapunov_settings(),
                     progress,
+                    &mut |_, _| {},
+                    Some(&section_failed),
                 )
             })
         },
         || {
-            stroboscopic_section_interruptible(
-                system,
-                0.0,
-                y0,
-                &settings.section_settings(),
-                Some(&spectrum_failed),
-            )
+            raising_on_failure(&section_failed, || {
+                stroboscopic_section_interruptible(
+                    system,
+                    0.0,
+                    y0,
+                    &settings.section_settings(),
+                    Some(&spectrum_failed),
+                )
+            })
         },
     );
-    let (lyap, section): (_, StroboscopicSection) = (lyap?, section?);
+    // The first failure is the one to report, not the stop it caused.
+    let (lyap, section): (_, StroboscopicSection) = match (lyap, section) {
+        (Err(e), _) if e != Error::Interrupted => return Err(e),
+        (lyap, section) => {
+            let section = section?;
+            (lyap?, section)
+        }
+    };
     let projection = section.projection(angle, velocity);
     let points_2d: Vec<[f64; 2]> = projection.iter().map(|&(a, b)| [a, b]).collect();
     let mut corr_settings = settings.correlation.clone();

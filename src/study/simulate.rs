@@ -319,7 +319,12 @@ pub fn simulate<M: SplitSystem + Copy>(
     which: Which,
     settings: &SimulationSettings,
 ) -> Result<Simulation<M>> {
-    parameters.validate()?;
+    // The interface only where the hybrid runs: the reference has none.
+    if which.hybrid() {
+        parameters.validate()?;
+    } else {
+        parameters.validate_ranges()?;
+    }
     settings.validate()?;
     let times = settings.output_times();
     let reference = if which.reference() {
@@ -377,8 +382,13 @@ where
     M: SplitSystem + ExactDelayModel + Copy,
 {
     settings.validate()?;
-    // The hybrid's checks (a diverging loop, unsupported parts) before any work.
-    parameters.exact_delay_hybrid()?;
+    // The hybrid's checks (a diverging loop, unsupported parts) before any
+    // work, where it runs; the reference alone has no interface.
+    if which.hybrid() {
+        parameters.exact_delay_hybrid()?;
+    } else {
+        parameters.validate_ranges()?;
+    }
     if settings.initial.hybrid.is_some() {
         return Err(Error::invalid(
             "hybrid initial state",
@@ -713,7 +723,12 @@ pub fn prepare<M: SplitSystem + Copy>(
     which: Which,
     settings: &SimulationSettings,
 ) -> Result<Prepared<M>> {
-    parameters.validate()?;
+    // The interface only where the hybrid runs: the reference has none.
+    if which.hybrid() {
+        parameters.validate()?;
+    } else {
+        parameters.validate_ranges()?;
+    }
     settings.validate()?;
     let reference = if which.reference() {
         let system = parameters.reference()?;

@@ -161,6 +161,10 @@ impl<S: System> System for ContinuousQr<'_, S> {
         }
     }
 
+    /// The system's velocities (the augmented state starts with its state).
+    fn velocity_indices(&self) -> Vec<usize> {
+        self.system.velocity_indices()
+    }
     fn forcing_period(&self) -> Option<f64> {
         self.system.forcing_period()
     }
@@ -228,6 +232,7 @@ pub(super) fn continuous_qr<S: System>(
     settings: &LyapunovSettings,
     progress: ProgressFn<'_>,
     on_interval: IntervalFn<'_>,
+    stop: Option<&std::sync::atomic::AtomicBool>,
 ) -> Result<LyapunovSpectrum> {
     let n = system.dim();
     let dt = settings.renormalisation_interval;
@@ -250,12 +255,14 @@ pub(super) fn continuous_qr<S: System>(
         let total = transient_intervals + Accumulator::new(cols.m, t0, settings).total_intervals;
         crate::integrate::ensure_reachable(first.as_ref(), t0 + total as f64 * dt)?;
         Work {
-            budget: first.max_steps(),
+            budget: crate::integrate::step_budget(first.max_steps(), total as f64 * dt),
+            max_steps: crate::integrate::step_budget(first.max_steps(), total as f64 * dt),
             scratch: vec![0.0; cq.dim()],
             jac: vec![0.0; n * n],
         }
     };
-    let max_steps = options.max_steps;
+    // The whole run's budget (the work's count starts at it).
+    let max_steps = work.budget;
     let mut spent = StepStats::default();
     let mut r = vec![0.0; cols.k];
     let mut logs = vec![0.0; n];
@@ -267,6 +274,9 @@ pub(super) fn continuous_qr<S: System>(
     let mut h_init = None;
     let mut t = t0;
     for j in 1..=total {
+        if stop.is_some_and(|f| f.load(std::sync::atomic::Ordering::Relaxed)) {
+            return Err(crate::Error::Interrupted);
+        }
         // Times as t0 + j·Δτ (not repeated addition) so the grid does not drift.
         let target = t0 + j as f64 * dt;
         let cq = ContinuousQr {

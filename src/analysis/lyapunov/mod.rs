@@ -345,6 +345,23 @@ pub fn lyapunov_spectrum_observed<S: System>(
     progress: ProgressFn<'_>,
     on_interval: IntervalFn<'_>,
 ) -> Result<LyapunovSpectrum> {
+    lyapunov_spectrum_until(system, t0, y0, settings, progress, on_interval, None)
+}
+
+/// As [`lyapunov_spectrum_observed`], stopping with [`Error::Interrupted`]
+/// at the first interval after `stop` is set (a run beside it has failed).
+///
+/// # Errors
+/// As [`lyapunov_spectrum`]; [`Error::Interrupted`].
+pub(crate) fn lyapunov_spectrum_until<S: System>(
+    system: &S,
+    t0: f64,
+    y0: &[f64],
+    settings: &LyapunovSettings,
+    progress: ProgressFn<'_>,
+    on_interval: IntervalFn<'_>,
+    stop: Option<&std::sync::atomic::AtomicBool>,
+) -> Result<LyapunovSpectrum> {
     settings.validate(t0)?;
     if y0.len() != system.dim() || y0.iter().any(|v| !v.is_finite()) {
         return Err(Error::invalid(
@@ -354,9 +371,9 @@ pub fn lyapunov_spectrum_observed<S: System>(
         ));
     }
     match settings.method {
-        QrMethod::Discrete => discrete_qr(system, t0, y0, settings, progress, on_interval),
+        QrMethod::Discrete => discrete_qr(system, t0, y0, settings, progress, on_interval, stop),
         QrMethod::Continuous => {
-            continuous::continuous_qr(system, t0, y0, settings, progress, on_interval)
+            continuous::continuous_qr(system, t0, y0, settings, progress, on_interval, stop)
         }
     }
 }
@@ -484,7 +501,10 @@ fn trace_at<S: System>(system: &S, tau: f64, y: &[f64], jac: &mut [f64]) -> f64 
 
 /// Scratch space and step budget shared by the interval loops.
 struct Work {
+    /// Steps left of the run's budget.
     budget: u64,
+    /// The run's budget ([`step_budget`](crate::integrate::step_budget) of its span).
+    max_steps: u64,
     scratch: Vec<f64>,
     jac: Vec<f64>,
 }
@@ -503,10 +523,16 @@ fn step_with_trace<S: System>(
         return Err(IntegrationError::TooManySteps {
             tau: stepper.t(),
             target,
-            max_steps: stepper.max_steps(),
+            max_steps: work.max_steps,
             state: stepper.state()[..system.dim()].to_vec(),
         });
     }
+    crate::integrate::driver::check_velocity(
+        stepper.velocity_indices(),
+        stepper.state(),
+        stepper.t(),
+        work.max_steps - work.budget,
+    )?;
     work.budget -= 1;
     stepper.step(target)?;
     let (a, b) = (stepper.t_prev(), stepper.t());
@@ -581,6 +607,7 @@ fn discrete_qr<S: System>(
     settings: &LyapunovSettings,
     progress: ProgressFn<'_>,
     on_interval: IntervalFn<'_>,
+    stop: Option<&std::sync::atomic::AtomicBool>,
 ) -> Result<LyapunovSpectrum> {
     let n = system.dim();
     let dt = settings.renormalisation_interval;
@@ -600,6 +627,7 @@ fn discrete_qr<S: System>(
     )?;
     let mut work = Work {
         budget: stepper.max_steps(),
+        max_steps: stepper.max_steps(),
         scratch: vec![0.0; n],
         jac: vec![0.0; n * n],
     };
@@ -612,13 +640,18 @@ fn discrete_qr<S: System>(
     let total = transient_intervals + acc.total_intervals;
     let t_end = t0 + total as f64 * dt;
     crate::integrate::ensure_reachable(stepper.as_ref(), t_end)?;
+    work.max_steps = crate::integrate::step_budget(stepper.max_steps(), t_end - t0);
+    work.budget = work.max_steps;
     let mut trace_integral = 0.0;
     for j in 1..=total {
+        if stop.is_some_and(|f| f.load(std::sync::atomic::Ordering::Relaxed)) {
+            return Err(Error::Interrupted);
+        }
         // Times as t0 + j·Δτ (not repeated addition) so the grid does not drift.
         let target = t0 + j as f64 * dt;
         let prev = stepper.t();
         let tr = advance_with_trace(stepper.as_mut(), system, target, &mut work)?;
-        let max_steps = stepper.max_steps();
+        let max_steps = work.max_steps;
         check_pace(max_steps - work.budget, max_steps, t0, target, t_end)?;
         q.copy_from_slice(stepper.tangent());
         if !qr_mgs_in_place(n, cols.k, &mut q, &mut r) {
