@@ -53,6 +53,22 @@ pub enum IntegrationError {
         /// Upper bound on a stable step ([`crate::integrate::Stepper::stable_step_bound`]).
         step_bound: f64,
     },
+    /// A forcing whose period alone needs more steps than the budget
+    /// ([`MIN_STEPS_PER_FORCING_PERIOD`](crate::integrate::MIN_STEPS_PER_FORCING_PERIOD)
+    /// per period): refused before stepping.
+    #[error("the forcing of period {} needs at least {steps_needed:.2e} steps from tau = {} to tau = {} (2 per period, the Nyquist rate), more than the step budget of {max_steps} (1e5 per unit of tau, at least 1e6)", six(*.period), short(*.tau), short(*.target))]
+    ForcingBeyondBudget {
+        /// Time of the start.
+        tau: f64,
+        /// Time that was to be reached.
+        target: f64,
+        /// The forcing period `2π/Ω`.
+        period: f64,
+        /// Lower bound on the steps.
+        steps_needed: f64,
+        /// The step budget.
+        max_steps: u64,
+    },
     /// The pace so far projects far more steps than the budget (stopped early).
     #[error("stopped at tau = {} after {taken} steps: at this pace reaching tau = {} takes about {projected:.1e} steps, over ten times the step budget of {max_steps} (1e5 per unit of tau, at least 1e6); shorten the run or use parameters with slower dynamics", short(*.tau), short(*.target))]
     PaceBeyondBudget {

@@ -87,6 +87,9 @@ fn with_budget_hint(err: anyhow::Error) -> anyhow::Error {
              (a forcing --omega, a stiff interface, a --delay past its critical value: see \
              `hybridsim interface`)"
         }
+        Some(E::ForcingBeyondBudget { .. }) => {
+            "lower the forcing frequency --omega or shorten --t-end"
+        }
         Some(E::VelocityBeyondBound { .. }) => {
             "the hybrid diverges: keep --delay below its critical value (`hybridsim \
              interface`) or lower the forcing --mu-bar"
@@ -130,7 +133,8 @@ pub fn exit_code(err: &anyhow::Error) -> u8 {
                     | hybridsim::IntegrationError::BeyondStabilityBudget { .. }
                     | hybridsim::IntegrationError::TooManySteps { .. }
                     | hybridsim::IntegrationError::PaceBeyondBudget { .. }
-                    | hybridsim::IntegrationError::VelocityBeyondBound { .. },
+                    | hybridsim::IntegrationError::VelocityBeyondBound { .. }
+                    | hybridsim::IntegrationError::ForcingBeyondBudget { .. },
                 ) => EXIT_USAGE,
                 hybridsim::Error::Interrupted => EXIT_INTERRUPTED,
                 _ => EXIT_FAILURE,
@@ -145,6 +149,7 @@ pub fn exit_code(err: &anyhow::Error) -> u8 {
                     | hybridsim::IntegrationError::TooManySteps { .. }
                     | hybridsim::IntegrationError::PaceBeyondBudget { .. }
                     | hybridsim::IntegrationError::VelocityBeyondBound { .. }
+                    | hybridsim::IntegrationError::ForcingBeyondBudget { .. }
             ) {
                 EXIT_USAGE
             } else {

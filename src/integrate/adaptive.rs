@@ -112,6 +112,7 @@ pub(crate) struct Start {
     options: StepperOptions,
     caps: Vec<f64>,
     velocities: Vec<usize>,
+    forcing_period: Option<f64>,
 }
 
 impl Start {
@@ -140,6 +141,7 @@ impl Start {
             options,
             caps: control::angle_caps(system),
             velocities: system.velocity_indices(),
+            forcing_period: system.forcing_period(),
         };
         Ok((start, z))
     }
@@ -160,6 +162,8 @@ pub struct Adaptive<M> {
     caps: Vec<f64>,
     /// The system's velocity components ([`System::velocity_indices`]).
     velocities: Vec<usize>,
+    /// The system's forcing period ([`System::forcing_period`]).
+    forcing_period: Option<f64>,
     t: f64,
     t_prev: f64,
     /// Magnitude of the next step to try (`None`: choose it afresh).
@@ -182,6 +186,7 @@ impl<M: Method> Adaptive<M> {
             landing,
             caps: start.caps,
             velocities: start.velocities,
+            forcing_period: start.forcing_period,
             t: start.t0,
             t_prev: start.t0,
             h_next: None,
@@ -452,6 +457,10 @@ impl<M: Method> Stepper for Adaptive<M> {
 
     fn velocity_indices(&self) -> &[usize] {
         &self.velocities
+    }
+
+    fn forcing_period(&self) -> Option<f64> {
+        self.forcing_period
     }
 
     fn stable_step_bound(&self) -> Option<f64> {

@@ -95,6 +95,13 @@ pub const MIN_STEP_BUDGET: u64 = 1_000_000;
 /// Positions are not bounded: rotating orbits are legitimate.
 pub const VELOCITY_BOUND: f64 = 1e6;
 
+/// The fewest steps a run may take per period of its forcing: the Nyquist
+/// rate, below which the steps cannot represent the forcing at all (they
+/// alias it). Runs that resolve it take far more (≈ 50–100 per period for
+/// the order-5 methods at the paper's tolerance), so a span refused at this
+/// rate would have spent its budget anyway, after hours instead of at once.
+pub const MIN_STEPS_PER_FORCING_PERIOD: f64 = 2.0;
+
 /// The step budget of a call spanning `span` units of τ:
 /// `min(max_steps, max(MIN_STEP_BUDGET, STEPS_PER_UNIT_TIME · |span|))`.
 pub fn step_budget(max_steps: u64, span: f64) -> u64 {
@@ -222,9 +229,27 @@ pub(crate) fn check_pace(
 /// `|target − t| / stable_step_bound > max_steps`. DP5 on the hybrid with a
 /// near-massless actuator would otherwise step for hours before failing.
 ///
+/// Likewise a forcing whose period needs more steps than the budget
+/// ([`MIN_STEPS_PER_FORCING_PERIOD`] per period): a forcing frequency of
+/// 10⁶ over τ = 10⁴ would otherwise step for hours before its pace stops it.
+///
 /// # Errors
-/// [`IntegrationError::BeyondStabilityBudget`].
+/// [`IntegrationError::BeyondStabilityBudget`], [`IntegrationError::ForcingBeyondBudget`].
 pub fn ensure_reachable(stepper: &dyn Stepper, target: f64) -> Result<(), IntegrationError> {
+    if let Some(period) = stepper.forcing_period().filter(|p| *p > 0.0) {
+        let span = (target - stepper.t()).abs();
+        let steps_needed = span / period * MIN_STEPS_PER_FORCING_PERIOD;
+        let max_steps = step_budget(stepper.max_steps(), target - stepper.t());
+        if steps_needed > max_steps as f64 {
+            return Err(IntegrationError::ForcingBeyondBudget {
+                tau: stepper.t(),
+                target,
+                period,
+                steps_needed,
+                max_steps,
+            });
+        }
+    }
     let Some(step_bound) = stepper.stable_step_bound() else {
         return Ok(());
     };

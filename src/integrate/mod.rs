@@ -45,8 +45,8 @@ use serde::{Deserialize, Serialize};
 pub(crate) use driver::check_pace;
 pub use driver::{
     ensure_reachable, integrate_to, sample_at, sample_at_interruptible, step_budget,
-    stroboscopic_times, uniform_times, Trajectory, MIN_STEP_BUDGET, STEPS_PER_UNIT_TIME,
-    VELOCITY_BOUND,
+    stroboscopic_times, uniform_times, Trajectory, MIN_STEPS_PER_FORCING_PERIOD, MIN_STEP_BUDGET,
+    STEPS_PER_UNIT_TIME, VELOCITY_BOUND,
 };
 pub use events::{find_events, locate_events, Crossing, Event, EventAction};
 
@@ -233,6 +233,12 @@ pub trait Stepper {
     /// [`VELOCITY_BOUND`] ([`System::velocity_indices`]).
     fn velocity_indices(&self) -> &[usize] {
         &[]
+    }
+    /// The period of the system's forcing, if it is periodically forced
+    /// ([`System::forcing_period`]): the drivers refuse a span whose forcing
+    /// alone needs more steps than the budget ([`MIN_STEPS_PER_FORCING_PERIOD`]).
+    fn forcing_period(&self) -> Option<f64> {
+        None
     }
     /// An upper bound on any step the method can take stably on this system,
     /// if one is known (explicit methods on a system with a constant trace);
