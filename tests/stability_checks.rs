@@ -27,7 +27,10 @@ fn refused(args: &[&str]) -> String {
     let err = stderr(&o);
     assert_eq!(o.status.code(), Some(2), "{args:?}: {err}");
     assert_eq!(err.trim_end().lines().count(), 1, "{args:?}: {err}");
-    assert!(err.starts_with("error: ") && !err.contains("panicked"), "{err}");
+    assert!(
+        err.starts_with("error: ") && !err.contains("panicked"),
+        "{err}"
+    );
     err
 }
 
@@ -89,7 +92,10 @@ fn a_runaway_delayed_hybrid_ends_on_its_velocity_bound_within_the_step_floor() {
         assert!(err.contains("velocity beyond its bound"), "{err}");
         assert!(err.contains("--delay"), "{err}");
         let steps = steps_taken(&err);
-        assert!(steps > 0 && steps < STEP_FLOOR, "{delay}: {steps} steps: {err}");
+        assert!(
+            steps > 0 && steps < STEP_FLOOR,
+            "{delay}: {steps} steps: {err}"
+        );
     }
     let err = refused(&["compare", "--delay", "1000"]);
     assert!(err.contains("velocity beyond its bound"), "{err}");
@@ -159,7 +165,13 @@ fn a_forcing_frequency_of_a_million_is_refused_against_the_step_budget() {
     assert!(err.contains("--omega") && err.contains("--t-end"), "{err}");
     // Over τ = 1 the budget floor of 10⁶ holds its 3.2·10⁵ Nyquist steps.
     let o = hybridsim(&[
-        "simulate", "--omega", "1e6", "--t-end", "1", "--system", "reference",
+        "simulate",
+        "--omega",
+        "1e6",
+        "--t-end",
+        "1",
+        "--system",
+        "reference",
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
 }
@@ -188,7 +200,15 @@ fn zero_damping_is_a_neutral_mode_and_the_reference_ignores_the_interface() {
     // Ki = Ka = 0 is a first-order loop the hybrid cannot carry; the
     // reference runs regardless.
     let o = hybridsim(&[
-        "simulate", "--system", "reference", "--k-i", "0", "--k-a", "0", "--t-end", "1",
+        "simulate",
+        "--system",
+        "reference",
+        "--k-i",
+        "0",
+        "--k-a",
+        "0",
+        "--t-end",
+        "1",
     ]);
     assert!(o.status.success(), "{}", stderr(&o));
     let err = refused(&[
@@ -217,7 +237,10 @@ fn interface_poles_are_roots_of_dp_in_conjugate_pairs_across_twenty_decades() {
     assert_eq!(z.len(), 4);
     // Dp = (1 + T s)(0.5 s³ + 275 s² + 212.5 s + 37.5): −1/T and the paper's poles.
     let paper = [0.5, 275.0, 212.5, 37.5];
-    assert!((z[3] - Complex64::new(-1e20, 0.0)).norm() < 1e-12 * 1e20, "{z:?}");
+    assert!(
+        (z[3] - Complex64::new(-1e20, 0.0)).norm() < 1e-12 * 1e20,
+        "{z:?}"
+    );
     for p in &z[..3] {
         assert!(relative_residual(&paper, *p) < 1e-14, "{p} of {z:?}");
         assert!(p.im == 0.0 && p.re < 0.0, "{p}");
@@ -321,7 +344,10 @@ fn past_the_critical_delay_the_interface_reports_the_delayed_loop() {
     let g = (25.0 * s + 12.5) / (0.5 * s * s + 25.0 * s + 12.5);
     let t0 = c * g / (1.0 + c * g);
     let equivalent = v["equivalent_delay"].as_f64().unwrap();
-    assert!((equivalent - (200.0 - t0.arg())).abs() < 1e-9, "{equivalent}");
+    assert!(
+        (equivalent - (200.0 - t0.arg())).abs() < 1e-9,
+        "{equivalent}"
+    );
     // The Padé model's phase is bounded by its order: at most 6π of lag.
     let v = json(&["interface", "--json", "--delay", "200"]);
     let equivalent = v["equivalent_delay"].as_f64().unwrap();

@@ -483,6 +483,44 @@ impl InterfaceParts {
     /// # Errors
     /// [`Error::InvalidParameter`] for non-integer orders.
     pub fn from_parameters<P: ParameterSet>(p: &P) -> Result<Self> {
+        // A subnormal value (0 < |v| < 2.2e-308) has lost its digits, and
+        // the interface's products of it underflow or their roots overflow
+        // (a lead time of 1e-320 made every pole NaN): refused, by name.
+        const PART_VALUES: [&str; 19] = [
+            "k_p",
+            "k_i",
+            "k_d",
+            "n_d",
+            "lead_ratio",
+            "lead_time",
+            "extrap_time",
+            "extrap_filter",
+            "delay",
+            "m_a",
+            "gamma_a",
+            "k_a",
+            "rths_a1_beta0",
+            "rths_beta1",
+            "rths_beta2",
+            "rths_a2",
+            "rths_a3",
+            "rths_k_s",
+            "rths_time_unit",
+        ];
+        for name in PART_VALUES {
+            let value = p.get(name).unwrap_or(0.0);
+            if value != 0.0 && value.is_finite() && !value.is_normal() {
+                return Err(Error::invalid(
+                    name,
+                    short(value),
+                    format!(
+                        "0 or a normal floating-point number (|value| >= {}): the \
+                         interface multiplies it into coefficients that would underflow",
+                        short(f64::MIN_POSITIVE)
+                    ),
+                ));
+            }
+        }
         let v = |name: &str| p.get(name).unwrap_or(f64::NAN);
         let choice = |name: &str| p.get_choice(name).unwrap_or_default();
         let (k_p, k_i, k_d, n) = (v("k_p"), v("k_i"), v("k_d"), v("n_d"));

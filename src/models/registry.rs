@@ -166,20 +166,6 @@ impl ParameterSpec {
     /// # Errors
     /// [`Error::InvalidParameter`] naming the parameter and its range.
     pub fn check(&self, value: f64) -> Result<()> {
-        // A subnormal value (0 < |v| < 2.2e-308) has lost its precision, and
-        // products of it (the interface's coefficients) underflow to 0 or
-        // their roots overflow to ∞: refused whatever the range.
-        if value != 0.0 && value.is_finite() && !value.is_normal() {
-            return Err(Error::invalid(
-                self.name,
-                short_value(value),
-                format!(
-                    "{} that is a normal floating-point number (0 or |value| >= {})",
-                    self.expected(),
-                    short(f64::MIN_POSITIVE)
-                ),
-            ));
-        }
         if self.range.contains(value) {
             Ok(())
         } else {
