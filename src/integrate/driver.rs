@@ -461,6 +461,60 @@ mod tests {
     }
 
     #[test]
+    fn the_step_budget_grows_with_the_span_between_its_floor_and_its_cap() {
+        assert_eq!(step_budget(100_000_000, 0.5), MIN_STEP_BUDGET);
+        assert_eq!(step_budget(100_000_000, -100.0), 10_000_000);
+        assert_eq!(step_budget(100_000_000, 1e4), 100_000_000);
+        assert_eq!(step_budget(10, 1e4), 10);
+        assert_eq!(step_budget(u64::MAX, f64::INFINITY), u64::MAX);
+    }
+
+    /// `θ′ = a` (a uniform rotation) from 0: the velocity bound stops the
+    /// run only when `|a|` is past it, and never bounds the position.
+    struct Spin(f64);
+
+    impl System for Spin {
+        fn dim(&self) -> usize {
+            2
+        }
+        fn rhs(&self, _t: f64, y: &[f64], d: &mut [f64]) {
+            d[0] = y[1];
+            d[1] = self.0;
+        }
+        fn jacobian(&self, _t: f64, _y: &[f64], j: &mut [f64]) {
+            j.copy_from_slice(&[0.0, 1.0, 0.0, 0.0]);
+        }
+        fn velocity_indices(&self) -> Vec<usize> {
+            vec![1]
+        }
+    }
+
+    #[test]
+    fn the_velocity_bound_stops_a_runaway_and_leaves_positions_free() {
+        // Accelerating at 1e6: |θ′| passes 1e6 just after τ = 1.
+        let mut s = Dopri5::new(Spin(1e6), 0.0, &[0.0, 0.0], &[], options(1e-9)).unwrap();
+        match integrate_to(&mut s, 10.0) {
+            Err(IntegrationError::VelocityBeyondBound {
+                tau,
+                component,
+                value,
+                bound,
+                steps,
+            }) => {
+                assert_eq!((component, bound), (1, VELOCITY_BOUND));
+                assert!(value > VELOCITY_BOUND && (value - 1e6 * tau).abs() < 1e-3 * value);
+                assert!(tau > 1.0 && tau < 1.5, "{tau}");
+                assert_eq!(steps, s.stats().accepted + s.stats().rejected);
+            }
+            other => panic!("expected VelocityBeyondBound, got {other:?}"),
+        }
+        // A rotation at θ′ = 1e5 to τ = 100: θ = 1e7 rad, no bound on it.
+        let mut s = Dopri5::new(Spin(0.0), 0.0, &[0.0, 1e5], &[], options(1e-9)).unwrap();
+        integrate_to(&mut s, 100.0).unwrap();
+        assert!((s.state()[0] - 1e7).abs() < 1e-3, "{}", s.state()[0]);
+    }
+
+    #[test]
     fn integrate_to_enforces_the_step_budget() {
         let opts = StepperOptions {
             max_steps: 10,

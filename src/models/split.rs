@@ -202,3 +202,28 @@ pub fn model_info(name: &str) -> Result<&'static ModelInfo> {
         )
     })
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::models::{DuffingParameters, Parameters};
+
+    /// The velocities the drivers bound are the layout's, and no position.
+    fn velocities_are_the_layouts<M: SplitSystem>(m: &M) {
+        let layout = m.layout();
+        assert_eq!(
+            m.reference().unwrap().velocity_indices(),
+            vec![layout.reference.velocity]
+        );
+        assert_eq!(
+            m.hybrid().unwrap().velocity_indices(),
+            vec![layout.computed.velocity, layout.physical.velocity]
+        );
+    }
+
+    #[test]
+    fn each_model_bounds_the_velocities_of_its_layout() {
+        velocities_are_the_layouts(&Parameters::default());
+        velocities_are_the_layouts(&DuffingParameters::default());
+    }
+}
