@@ -167,13 +167,22 @@ enum Format {
 pub fn run(a: SimulateArgs) -> Result<()> {
     // The parameters and the interface first: with `--delay-model exact` the
     // hybrid is the method-of-steps one, which the ODE hybrid's checks refuse.
-    let checked = a.model.choice_checked(false)?;
+    let checked = if a.system.which().hybrid() {
+        a.model.choice_checked(false)?
+    } else {
+        a.model.choice_ranges()?
+    };
     if with_model!(checked, p => p.wants_exact_delay()) {
         return run_exact_delay(&a, checked);
     }
-    let choice = a.model.choice()?;
-    let settings = settings_of(&a);
     let which = a.system.which();
+    // The hybrid's checks (the interface, its stability) only when it runs.
+    let choice = if which.hybrid() {
+        a.model.choice()?
+    } else {
+        a.model.choice_ranges()?
+    };
+    let settings = settings_of(&a);
     check_tracking(&a, which)?;
     let interrupt = interrupt_on_ctrl_c();
     with_model!(choice, p => {

@@ -111,6 +111,8 @@ pub(crate) struct Start {
     t0: f64,
     options: StepperOptions,
     caps: Vec<f64>,
+    velocities: Vec<usize>,
+    forcing_period: Option<f64>,
 }
 
 impl Start {
@@ -138,6 +140,8 @@ impl Start {
             t0,
             options,
             caps: control::angle_caps(system),
+            velocities: system.velocity_indices(),
+            forcing_period: system.forcing_period(),
         };
         Ok((start, z))
     }
@@ -156,6 +160,10 @@ pub struct Adaptive<M> {
     landing: Landing,
     /// Magnitude caps of the error norm (π for angles; see [`control::error_norm`]).
     caps: Vec<f64>,
+    /// The system's velocity components ([`System::velocity_indices`]).
+    velocities: Vec<usize>,
+    /// The system's forcing period ([`System::forcing_period`]).
+    forcing_period: Option<f64>,
     t: f64,
     t_prev: f64,
     /// Magnitude of the next step to try (`None`: choose it afresh).
@@ -177,6 +185,8 @@ impl<M: Method> Adaptive<M> {
             options: start.options,
             landing,
             caps: start.caps,
+            velocities: start.velocities,
+            forcing_period: start.forcing_period,
             t: start.t0,
             t_prev: start.t0,
             h_next: None,
@@ -443,6 +453,14 @@ impl<M: Method> Stepper for Adaptive<M> {
 
     fn max_steps(&self) -> u64 {
         self.options.max_steps
+    }
+
+    fn velocity_indices(&self) -> &[usize] {
+        &self.velocities
+    }
+
+    fn forcing_period(&self) -> Option<f64> {
+        self.forcing_period
     }
 
     fn stable_step_bound(&self) -> Option<f64> {

@@ -74,11 +74,77 @@ pub(crate) fn stats_since(now: StepStats, start: StepStats) -> StepStats {
     }
 }
 
+/// Steps (accepted + rejected) a run may take per unit of τ, on average over
+/// its span: the paper's hybrid takes ≈ 36 per unit with Rodas5P and ≈ 900
+/// with DP5, a Padé-10 delay or the RTHS benchmark actuator a few thousand;
+/// a run that needs more than 10⁵ is resolving a time scale below 10⁻⁵ (a
+/// forcing `Ω` near 10⁶, a diverging hybrid) and is stopped with
+/// [`IntegrationError::TooManySteps`] or, early, [`IntegrationError::PaceBeyondBudget`].
+pub const STEPS_PER_UNIT_TIME: f64 = 1e5;
+
+/// The least budget of any driver call (for short spans, whose start-up
+/// transient is a large share of the work).
+pub const MIN_STEP_BUDGET: u64 = 1_000_000;
+
+/// The largest velocity component ([`crate::System::velocity_indices`]) a run
+/// may reach, `|θ′| ≤ 10⁶` in non-dimensional units (the range of the
+/// parameters and initial states): a rotation at 10⁶ needs more than the
+/// [`STEPS_PER_UNIT_TIME`] budget to resolve its turns (≈ 10 steps per turn
+/// at the least, 1.6·10⁶ per unit of τ), so the bound stops only runs the
+/// budget would stop later, with [`IntegrationError::VelocityBeyondBound`].
+/// Positions are not bounded: rotating orbits are legitimate.
+pub const VELOCITY_BOUND: f64 = 1e6;
+
+/// The fewest steps a run may take per period of its forcing: the Nyquist
+/// rate, below which the steps cannot represent the forcing at all (they
+/// alias it). Runs that resolve it take far more (≈ 50–100 per period for
+/// the order-5 methods at the paper's tolerance), so a span refused at this
+/// rate would have spent its budget anyway, after hours instead of at once.
+pub const MIN_STEPS_PER_FORCING_PERIOD: f64 = 2.0;
+
+/// The step budget of a call spanning `span` units of τ:
+/// `min(max_steps, max(MIN_STEP_BUDGET, STEPS_PER_UNIT_TIME · |span|))`.
+pub fn step_budget(max_steps: u64, span: f64) -> u64 {
+    let scaled = (STEPS_PER_UNIT_TIME * span.abs()).ceil();
+    let scaled = if scaled.is_finite() && scaled < u64::MAX as f64 {
+        scaled as u64
+    } else {
+        u64::MAX
+    };
+    max_steps.min(MIN_STEP_BUDGET.max(scaled))
+}
+
+/// Stop a run whose velocity component passes [`VELOCITY_BOUND`].
+///
+/// # Errors
+/// [`IntegrationError::VelocityBeyondBound`].
+pub(crate) fn check_velocity(
+    velocities: &[usize],
+    state: &[f64],
+    tau: f64,
+    steps: u64,
+) -> Result<(), IntegrationError> {
+    for &i in velocities {
+        let v = state.get(i).copied().unwrap_or(0.0);
+        if v.is_finite() && v.abs() > VELOCITY_BOUND {
+            return Err(IntegrationError::VelocityBeyondBound {
+                tau,
+                component: i,
+                value: v,
+                bound: VELOCITY_BOUND,
+                steps,
+            });
+        }
+    }
+    Ok(())
+}
+
 /// Step budget of one driver call, counted from the stepper's state at the start.
 pub(crate) struct Budget {
     start: u64,
     max_steps: u64,
     t_start: f64,
+    velocities: Vec<usize>,
 }
 
 impl Budget {
@@ -90,16 +156,19 @@ impl Budget {
         ensure_reachable(stepper, target)?;
         Ok(Budget {
             start: steps(&stepper.stats()),
-            max_steps: stepper.max_steps(),
+            max_steps: step_budget(stepper.max_steps(), target - stepper.t()),
             t_start: stepper.t(),
+            velocities: stepper.velocity_indices().to_vec(),
         })
     }
 
     /// # Errors
     /// [`IntegrationError::TooManySteps`] once the budget is spent;
-    /// [`IntegrationError::PaceBeyondBudget`] (see [`check_pace`]).
+    /// [`IntegrationError::PaceBeyondBudget`] (see [`check_pace`]);
+    /// [`IntegrationError::VelocityBeyondBound`] (see [`VELOCITY_BOUND`]).
     pub(crate) fn check(&self, stepper: &dyn Stepper, target: f64) -> Result<(), IntegrationError> {
         let taken = steps(&stepper.stats()) - self.start;
+        check_velocity(&self.velocities, stepper.state(), stepper.t(), taken)?;
         check_pace(taken, self.max_steps, self.t_start, stepper.t(), target)?;
         if taken >= self.max_steps {
             return Err(IntegrationError::TooManySteps {
@@ -160,19 +229,38 @@ pub(crate) fn check_pace(
 /// `|target − t| / stable_step_bound > max_steps`. DP5 on the hybrid with a
 /// near-massless actuator would otherwise step for hours before failing.
 ///
+/// Likewise a forcing whose period needs more steps than the budget
+/// ([`MIN_STEPS_PER_FORCING_PERIOD`] per period): a forcing frequency of
+/// 10⁶ over τ = 10⁴ would otherwise step for hours before its pace stops it.
+///
 /// # Errors
-/// [`IntegrationError::BeyondStabilityBudget`].
+/// [`IntegrationError::BeyondStabilityBudget`], [`IntegrationError::ForcingBeyondBudget`].
 pub fn ensure_reachable(stepper: &dyn Stepper, target: f64) -> Result<(), IntegrationError> {
+    if let Some(period) = stepper.forcing_period().filter(|p| *p > 0.0) {
+        let span = (target - stepper.t()).abs();
+        let steps_needed = span / period * MIN_STEPS_PER_FORCING_PERIOD;
+        let max_steps = step_budget(stepper.max_steps(), target - stepper.t());
+        if steps_needed > max_steps as f64 {
+            return Err(IntegrationError::ForcingBeyondBudget {
+                tau: stepper.t(),
+                target,
+                period,
+                steps_needed,
+                max_steps,
+            });
+        }
+    }
     let Some(step_bound) = stepper.stable_step_bound() else {
         return Ok(());
     };
     let steps_needed = (target - stepper.t()).abs() / step_bound;
-    if steps_needed > stepper.max_steps() as f64 {
+    let max_steps = step_budget(stepper.max_steps(), target - stepper.t());
+    if steps_needed > max_steps as f64 {
         return Err(IntegrationError::BeyondStabilityBudget {
             tau: stepper.t(),
             target,
             steps_needed,
-            max_steps: stepper.max_steps(),
+            max_steps,
             step_bound,
         });
     }
@@ -370,6 +458,60 @@ mod tests {
         let before = s.stats();
         integrate_to(&mut s, -3.0).unwrap();
         assert_eq!(before, s.stats());
+    }
+
+    #[test]
+    fn the_step_budget_grows_with_the_span_between_its_floor_and_its_cap() {
+        assert_eq!(step_budget(100_000_000, 0.5), MIN_STEP_BUDGET);
+        assert_eq!(step_budget(100_000_000, -100.0), 10_000_000);
+        assert_eq!(step_budget(100_000_000, 1e4), 100_000_000);
+        assert_eq!(step_budget(10, 1e4), 10);
+        assert_eq!(step_budget(u64::MAX, f64::INFINITY), u64::MAX);
+    }
+
+    /// `θ′ = a` (a uniform rotation) from 0: the velocity bound stops the
+    /// run only when `|a|` is past it, and never bounds the position.
+    struct Spin(f64);
+
+    impl System for Spin {
+        fn dim(&self) -> usize {
+            2
+        }
+        fn rhs(&self, _t: f64, y: &[f64], d: &mut [f64]) {
+            d[0] = y[1];
+            d[1] = self.0;
+        }
+        fn jacobian(&self, _t: f64, _y: &[f64], j: &mut [f64]) {
+            j.copy_from_slice(&[0.0, 1.0, 0.0, 0.0]);
+        }
+        fn velocity_indices(&self) -> Vec<usize> {
+            vec![1]
+        }
+    }
+
+    #[test]
+    fn the_velocity_bound_stops_a_runaway_and_leaves_positions_free() {
+        // Accelerating at 1e6: |θ′| passes 1e6 just after τ = 1.
+        let mut s = Dopri5::new(Spin(1e6), 0.0, &[0.0, 0.0], &[], options(1e-9)).unwrap();
+        match integrate_to(&mut s, 10.0) {
+            Err(IntegrationError::VelocityBeyondBound {
+                tau,
+                component,
+                value,
+                bound,
+                steps,
+            }) => {
+                assert_eq!((component, bound), (1, VELOCITY_BOUND));
+                assert!(value > VELOCITY_BOUND && (value - 1e6 * tau).abs() < 1e-3 * value);
+                assert!(tau > 1.0 && tau < 1.5, "{tau}");
+                assert_eq!(steps, s.stats().accepted + s.stats().rejected);
+            }
+            other => panic!("expected VelocityBeyondBound, got {other:?}"),
+        }
+        // A rotation at θ′ = 1e5 to τ = 100: θ = 1e7 rad, no bound on it.
+        let mut s = Dopri5::new(Spin(0.0), 0.0, &[0.0, 1e5], &[], options(1e-9)).unwrap();
+        integrate_to(&mut s, 100.0).unwrap();
+        assert!((s.state()[0] - 1e7).abs() < 1e-3, "{}", s.state()[0]);
     }
 
     #[test]
