@@ -4,7 +4,7 @@
 # one Markdown row per command (command, exit code, stderr as printed).
 # Usage: cargo build --release && scripts/bad-input-table.sh > table.md
 set -uo pipefail
-bin="$(cd "$(dirname "$0")/.." && pwd)/target/release/hybridsim"
+bin="${HYBRIDSIM_BIN:-$(cd "$(dirname "$0")/.." && pwd)/target/release/hybridsim}"
 scratch="$(mktemp -d)"
 trap 'rm -rf "$scratch"' EXIT
 cd "$scratch"

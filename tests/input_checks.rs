@@ -377,10 +377,15 @@ fn sweep_stops_on_ctrl_c_with_exit_130_and_resumes_from_its_journal() {
 fn errors_name_the_flag_typed_with_its_valid_range() {
     let cases: Vec<(Vec<&str>, &str)> = vec![
         (
-            vec!["simulate", "--k-d", "1", "--n-d", "1e-320", "--t-end", "1"],
-            "invalid --n-d 1e-320: expected a number > 0 or inf large enough that `k_p`/N, \
+            vec!["simulate", "--k-d", "1", "--n-d", "3e-308", "--t-end", "1"],
+            "invalid --n-d 3e-308: expected a number > 0 or inf large enough that `k_p`/N, \
              `k_i`/N and 1/N are finite: at least max(1, |`k_p`|, |`k_i`|)/1.7976931348623157e308 = \
              5.562684646e-308",
+        ),
+        (
+            // Subnormal: refused before the bound above is computed.
+            vec!["simulate", "--k-d", "1", "--n-d", "1e-320", "--t-end", "1"],
+            "invalid --n-d 1e-320: expected 0 or a normal floating-point number",
         ),
         (
             vec!["compare", "--omega", "1e-320"],
@@ -443,7 +448,7 @@ fn messages_and_bode_data_print_numbers_short() {
     for (args, part) in [
         (
             vec!["interface", "--omega-min", "1e308"],
-            "invalid --omega-max 10000: expected a finite number > --omega-min 1e308",
+            "invalid --omega-max 10000: expected a number > --omega-min 1e308 and at most 1e12",
         ),
         (
             vec!["interface", "--omega-max", "-1e308"],
