@@ -129,6 +129,122 @@ impl Lu {
     }
 }
 
+/// The sizes whose [`Lu::solve_in_place`] and [`mat_vec`] accumulate from
+/// `0.0` in an unrolled loop; other sizes use `Iterator::sum`, whose sum
+/// starts from `−0.0`. The sized kernels below follow the same split, so that
+/// they give the same bits as the runtime-sized routines, signed zeros included.
+const UNROLLED: std::ops::RangeInclusive<usize> = 2..=6;
+
+/// `Σ a_l x_l` accumulated in the order and from the start value of
+/// [`mat_vec`] and [`Lu::solve_in_place`] for size `N`.
+#[inline(always)]
+fn dot_as_runtime<const N: usize>(a: &[f64], x: &[f64]) -> f64 {
+    if *UNROLLED.start() <= N && N <= *UNROLLED.end() {
+        let mut acc = 0.0;
+        for (ai, xi) in a.iter().zip(x) {
+            acc += ai * xi;
+        }
+        acc
+    } else {
+        a.iter().zip(x).map(|(ai, xi)| ai * xi).sum()
+    }
+}
+
+/// [`Lu`] for a size `N` known at compile time, on the stack: the same
+/// partial pivoting and the same arithmetic in the same order as
+/// [`Lu::factor`] and [`Lu::solve_in_place`], so the results are bit-identical.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct LuSized<const N: usize> {
+    lu: [[f64; N]; N],
+    perm: [usize; N],
+    inv_diag: [f64; N],
+}
+
+impl<const N: usize> LuSized<N> {
+    /// An empty factorisation (to [`LuSized::factor`] into).
+    #[inline(always)]
+    pub(crate) fn new() -> Self {
+        LuSized {
+            lu: [[0.0; N]; N],
+            perm: [0; N],
+            inv_diag: [0.0; N],
+        }
+    }
+
+    /// Factor `a` (row-major, rows as arrays) into `self`; `false` if it is
+    /// singular to working precision (a zero or non-finite pivot), as [`Lu::factor`].
+    #[inline(always)]
+    pub(crate) fn factor(&mut self, a: &[[f64; N]; N]) -> bool {
+        let LuSized { lu, perm, inv_diag } = self;
+        *lu = *a;
+        for (i, p) in perm.iter_mut().enumerate() {
+            *p = i;
+        }
+        for k in 0..N {
+            let mut piv = k;
+            let mut best = lu[k][k].abs();
+            for (i, row) in lu.iter().enumerate().skip(k + 1) {
+                let v = row[k].abs();
+                if v > best {
+                    best = v;
+                    piv = i;
+                }
+            }
+            if best == 0.0 || !best.is_finite() {
+                return false;
+            }
+            if piv != k {
+                lu.swap(k, piv);
+                perm.swap(k, piv);
+            }
+            let inv = 1.0 / lu[k][k];
+            inv_diag[k] = inv;
+            let (top, below) = lu.split_at_mut(k + 1);
+            let pivot_row = &top[k];
+            for row in below.iter_mut() {
+                let l = row[k] * inv;
+                row[k] = l;
+                if l != 0.0 {
+                    for j in k + 1..N {
+                        row[j] -= l * pivot_row[j];
+                    }
+                }
+            }
+        }
+        true
+    }
+
+    /// Solve `A x = b` in place (`b` becomes `x`).
+    #[inline(always)]
+    pub(crate) fn solve(&self, b: &mut [f64; N]) {
+        let mut x = [0.0; N];
+        for (xi, &p) in x.iter_mut().zip(&self.perm) {
+            *xi = b[p];
+        }
+        for i in 1..N {
+            let s = dot_as_runtime::<N>(&self.lu[i][..i], &x[..i]);
+            x[i] -= s;
+        }
+        for i in (0..N).rev() {
+            let s = dot_as_runtime::<N>(&self.lu[i][i + 1..], &x[i + 1..]);
+            x[i] = (x[i] - s) * self.inv_diag[i];
+        }
+        *b = x;
+    }
+}
+
+/// `A x` for a row-major `N × N` matrix `a` (length `N²`), with the
+/// arithmetic of [`mat_vec`] for size `N`.
+#[inline(always)]
+pub(crate) fn mat_vec_sized<const N: usize>(a: &[f64], x: &[f64; N]) -> [f64; N] {
+    let a = &a[..N * N];
+    let mut y = [0.0; N];
+    for (i, yi) in y.iter_mut().enumerate() {
+        *yi = dot_as_runtime::<N>(&a[i * N..(i + 1) * N], x);
+    }
+    y
+}
+
 /// `y = A x` for row-major `A` (`n × n`).
 ///
 /// Sizes 2–6 (every model here) go through a copy with the size known at
@@ -208,7 +324,35 @@ fn mat_mul_fixed<const N: usize>(a: &[f64], b: &[f64], c: &mut [f64]) {
 ///
 /// On return `q` holds `Q` (orthonormal columns) and `r_diag[c] = R_cc > 0`.
 /// Returns `false` if a column is (numerically) dependent on the previous ones.
+///
+/// For `n ≤` [`MAX_SIZED_DIM`](crate::integrate::MAX_SIZED_DIM) (and
+/// [`sized_kernels`](crate::integrate::sized_kernels)) the same loops run with
+/// `n` known at compile time.
 pub fn qr_mgs_in_place(n: usize, k: usize, q: &mut [f64], r_diag: &mut [f64]) -> bool {
+    if crate::integrate::sized_kernels() {
+        macro_rules! sized {
+            ($($n:literal)*) => {
+                match n {
+                    $($n => return qr_mgs_sized::<$n>(k, q, r_diag),)*
+                    _ => {}
+                }
+            };
+        }
+        sized!(1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16);
+    }
+    qr_mgs(n, k, q, r_diag)
+}
+
+/// [`qr_mgs_in_place`] for `n = N` known at compile time: the loops of
+/// [`qr_mgs`], specialised (the same arithmetic in the same order).
+#[inline(never)]
+fn qr_mgs_sized<const N: usize>(k: usize, q: &mut [f64], r_diag: &mut [f64]) -> bool {
+    qr_mgs(N, k, &mut q[..N * k], &mut r_diag[..k])
+}
+
+/// Modified Gram–Schmidt twice, the body of [`qr_mgs_in_place`].
+#[inline(always)]
+fn qr_mgs(n: usize, k: usize, q: &mut [f64], r_diag: &mut [f64]) -> bool {
     for c in 0..k {
         let mut norm_sq_before = 0.0;
         for i in 0..n {
@@ -260,6 +404,102 @@ mod tests {
         for (x, t) in b.iter().zip(&x_true) {
             assert!((x - t).abs() < 1e-14, "{x} vs {t}");
         }
+    }
+
+    /// A matrix of size `N` with exact zeros and signed zeros in it (so that
+    /// the start value of every sum shows in the sign of zero results),
+    /// and entries of varied magnitude, from a small deterministic generator.
+    fn awkward<const N: usize>(seed: u64) -> ([[f64; N]; N], [f64; N]) {
+        let mut state = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
+        let mut next = || {
+            state ^= state << 13;
+            state ^= state >> 7;
+            state ^= state << 17;
+            match state % 7 {
+                0 => 0.0,
+                1 => -0.0,
+                _ => {
+                    ((state >> 11) as f64 / (1u64 << 53) as f64 - 0.5)
+                        * 10f64.powi((state % 5) as i32 - 2)
+                }
+            }
+        };
+        let mut a = [[0.0; N]; N];
+        for (i, row) in a.iter_mut().enumerate() {
+            for x in row.iter_mut() {
+                *x = next();
+            }
+            // Diagonally dominant enough to be regular.
+            row[i] += 50.0;
+        }
+        let mut b = [0.0; N];
+        for x in b.iter_mut() {
+            *x = next();
+        }
+        (a, b)
+    }
+
+    fn sized_matches_runtime<const N: usize>() {
+        for seed in 0..40 {
+            let (a, b) = awkward::<N>(seed);
+            let flat: Vec<f64> = a.iter().flatten().copied().collect();
+            let mut lu = Lu::new(N);
+            assert!(lu.factor(&flat));
+            let (mut x, mut scratch) = (b.to_vec(), vec![0.0; N]);
+            lu.solve_in_place(&mut x, &mut scratch);
+            let mut sized = LuSized::<N>::new();
+            assert!(sized.factor(&a));
+            let mut xs = b;
+            sized.solve(&mut xs);
+            let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&xs), bits(&x), "LU solve, N = {N}, seed {seed}");
+            // A right-hand side of signed zeros only.
+            let zeros: [f64; N] = std::array::from_fn(|i| if i % 2 == 0 { -0.0 } else { 0.0 });
+            let (mut z, mut zs) = (zeros.to_vec(), zeros);
+            lu.solve_in_place(&mut z, &mut scratch);
+            sized.solve(&mut zs);
+            assert_eq!(bits(&zs), bits(&z), "LU solve of zeros, N = {N}");
+            let mut y = vec![0.0; N];
+            mat_vec(N, &flat, &b, &mut y);
+            assert_eq!(
+                bits(&mat_vec_sized::<N>(&flat, &b)),
+                bits(&y),
+                "A x, N = {N}"
+            );
+            let zero_rows = vec![-0.0; N * N];
+            mat_vec(N, &zero_rows, &zeros, &mut y);
+            assert_eq!(
+                bits(&mat_vec_sized::<N>(&zero_rows, &zeros)),
+                bits(&y),
+                "A x of zeros, N = {N}"
+            );
+        }
+    }
+
+    #[test]
+    fn sized_lu_and_products_give_the_runtime_bits() {
+        sized_matches_runtime::<1>();
+        sized_matches_runtime::<2>();
+        sized_matches_runtime::<3>();
+        sized_matches_runtime::<5>();
+        sized_matches_runtime::<6>();
+        sized_matches_runtime::<7>();
+        sized_matches_runtime::<9>();
+        sized_matches_runtime::<12>();
+        sized_matches_runtime::<16>();
+    }
+
+    #[test]
+    fn sized_lu_reports_singular_as_the_runtime_lu() {
+        let mut lu = LuSized::<2>::new();
+        assert!(!lu.factor(&[[1.0, 2.0], [2.0, 4.0]]));
+        assert!(!lu.factor(&[[f64::NAN, 0.0], [0.0, 1.0]]));
+        assert!(!Lu::new(2).factor(&[f64::NAN, 0.0, 0.0, 1.0]));
+        // A zero first pivot is swapped, not refused.
+        assert!(lu.factor(&[[0.0, 1.0], [1.0, 0.0]]));
+        let mut b = [2.0, 3.0];
+        lu.solve(&mut b);
+        assert_eq!(b, [3.0, 2.0]);
     }
 
     #[test]

@@ -45,6 +45,21 @@ fn main() -> ExitCode {
             return ExitCode::from(cli::EXIT_USAGE);
         }
     };
+    // The kernels compiled for dimensions up to 16 give the same bits as the
+    // runtime-sized ones; `HYBRIDSIM_KERNELS=runtime` runs the latter, to check that.
+    match std::env::var_os(cli::KERNELS_VAR) {
+        None => {}
+        Some(v) if v == "sized" => {}
+        Some(v) if v == "runtime" => hybridsim::integrate::set_sized_kernels(false),
+        Some(v) => {
+            cli::out::note(&format!(
+                "error: {} must be `sized` or `runtime`, not `{}`",
+                cli::KERNELS_VAR,
+                v.to_string_lossy()
+            ));
+            return ExitCode::from(cli::EXIT_USAGE);
+        }
+    }
     match cli::run(parsed) {
         Ok(()) => ExitCode::SUCCESS,
         Err(e) if cli::is_broken_pipe(&e) => ExitCode::SUCCESS,

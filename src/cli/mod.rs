@@ -15,9 +15,21 @@ mod sweep;
 use anyhow::Result;
 use clap::{Parser, Subcommand};
 
+/// The environment variable that chooses the integrator kernels (`sized`, the
+/// default, or `runtime`; see `hybridsim::integrate::set_sized_kernels`).
+pub const KERNELS_VAR: &str = "HYBRIDSIM_KERNELS";
+
 /// hybridsim — hybrid simulation theory for a classical nonlinear dynamical system.
 #[derive(Debug, Parser)]
-#[command(name = "hybridsim", version, about, long_about = None)]
+#[command(
+    name = "hybridsim",
+    version,
+    about,
+    long_about = None,
+    after_long_help = "Environment:\n  HYBRIDSIM_KERNELS=runtime  integrate every system with the runtime-sized \
+kernels instead of those compiled for dimensions up to 16 (the same results, bit for bit; slower). \
+`sized` (the default) or `runtime`."
+)]
 pub struct Cli {
     #[command(subcommand)]
     command: Command,

@@ -108,6 +108,8 @@ pub(crate) struct Start {
     pub(crate) n: usize,
     /// Tangent columns `k`.
     pub(crate) k: usize,
+    /// Whether the kernels compiled for dimension `n` are used ([`super::sized_kernels`]).
+    pub(crate) sized: bool,
     t0: f64,
     options: StepperOptions,
     caps: Vec<f64>,
@@ -135,6 +137,7 @@ impl Start {
         let start = Start {
             n,
             k,
+            sized: super::sized_kernels() && n <= super::MAX_SIZED_DIM,
             t0,
             options,
             caps: control::angle_caps(system),
@@ -153,6 +156,8 @@ pub struct Adaptive<M> {
     n: usize,
     k: usize,
     options: StepperOptions,
+    /// Whether the error norm runs on the kernels compiled for dimension `n`.
+    sized: bool,
     landing: Landing,
     /// Magnitude caps of the error norm (π for angles; see [`control::error_norm`]).
     caps: Vec<f64>,
@@ -175,6 +180,7 @@ impl<M: Method> Adaptive<M> {
             n: start.n,
             k: start.k,
             options: start.options,
+            sized: start.sized,
             landing,
             caps: start.caps,
             t: start.t0,
@@ -223,12 +229,43 @@ impl<M: Method> Adaptive<M> {
 
     /// Scaled error norm of the last attempt; `∞` if it is not finite.
     fn error_norm(&self, method_finite: bool) -> f64 {
+        if self.sized {
+            macro_rules! sized {
+                ($($n:literal)*) => {
+                    match self.n {
+                        $($n => return self.error_norm_sized::<$n>(method_finite),)*
+                        _ => {}
+                    }
+                };
+            }
+            sized!(1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16);
+        }
         let (trial, err) = self.method.trial();
         let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
         if !(method_finite && finite(trial) && finite(err)) {
             return f64::INFINITY;
         }
         control::error_norm(
+            err,
+            self.method.augmented(),
+            trial,
+            self.options.tolerances,
+            self.error_len(),
+            &self.caps,
+        )
+    }
+
+    /// [`Adaptive::error_norm`] for a state dimension `N` known at compile
+    /// time ([`control::error_norm_sized`]; the same sum in the same order).
+    #[inline(never)]
+    fn error_norm_sized<const N: usize>(&self, method_finite: bool) -> f64 {
+        let (trial, err) = self.method.trial();
+        let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
+        let finite_z = |v: &[f64]| finite(&v[..N]) && finite(&v[N..]);
+        if !(method_finite && finite_z(trial) && finite_z(err)) {
+            return f64::INFINITY;
+        }
+        control::error_norm_sized::<N>(
             err,
             self.method.augmented(),
             trial,

@@ -73,6 +73,36 @@ pub fn error_norm(
     (sum / len as f64).sqrt()
 }
 
+/// [`error_norm`] for a state of dimension `N` known at compile time, whose
+/// `caps` are the `N` of [`angle_caps`]: the first `N` components (the state)
+/// with their caps, then any tangent components up to `len ≥ N` uncapped,
+/// summed in the same order, so the result has the same bits.
+#[inline(always)]
+pub(crate) fn error_norm_sized<const N: usize>(
+    err: &[f64],
+    y_old: &[f64],
+    y_new: &[f64],
+    tol: Tolerances,
+    len: usize,
+    caps: &[f64],
+) -> f64 {
+    debug_assert!(len >= N && caps.len() == N);
+    let (e, a, b, caps) = (&err[..N], &y_old[..N], &y_new[..N], &caps[..N]);
+    let mut sum = 0.0;
+    for i in 0..N {
+        let magnitude = a[i].abs().max(b[i].abs()).min(caps[i]);
+        let s = e[i] / (tol.atol + tol.rtol * magnitude);
+        sum += s * s;
+    }
+    let (e, a, b) = (&err[N..len], &y_old[N..len], &y_new[N..len]);
+    for ((ei, ai), bi) in e.iter().zip(a).zip(b) {
+        let magnitude = ai.abs().max(bi.abs());
+        let s = ei / (tol.atol + tol.rtol * magnitude);
+        sum += s * s;
+    }
+    (sum / len as f64).sqrt()
+}
+
 /// Component `i` of the error in tolerance units,
 /// `err_i / (atol + rtol · min(max(|y_i|, |ŷ_i|), cap_i))` (one term of [`error_norm`]).
 #[inline]
@@ -286,6 +316,42 @@ pub fn initial_step(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    fn sized_norm_matches<const N: usize>(k: usize, tangent_in_norm: bool) {
+        let m = N * (1 + k);
+        let v = |s: f64| -> Vec<f64> {
+            (0..m)
+                .map(|i| s * ((i * 7 + 3) % 11) as f64 - 2.0)
+                .collect()
+        };
+        let (err, old, new) = (v(1e-8), v(0.7), v(-1.3));
+        let mut caps = vec![f64::INFINITY; N];
+        caps[0] = std::f64::consts::PI;
+        let tol = Tolerances {
+            rtol: 1e-6,
+            atol: 1e-9,
+        };
+        let len = if tangent_in_norm { m } else { N };
+        let runtime = error_norm(&err, &old, &new, tol, len, &caps);
+        let sized = error_norm_sized::<N>(&err, &old, &new, tol, len, &caps);
+        assert_eq!(
+            sized.to_bits(),
+            runtime.to_bits(),
+            "N = {N}, k = {k}, len = {len}"
+        );
+    }
+
+    #[test]
+    fn sized_error_norm_gives_the_runtime_bits() {
+        for k in [0, 1, 3] {
+            for tangent in [true, false] {
+                sized_norm_matches::<1>(k, tangent);
+                sized_norm_matches::<5>(k, tangent);
+                sized_norm_matches::<11>(k, tangent);
+                sized_norm_matches::<16>(k, tangent);
+            }
+        }
+    }
 
     #[test]
     fn initial_step_is_positive_when_the_rhs_sum_of_squares_overflows() {

@@ -29,6 +29,7 @@ pub mod exponential_tableau;
 pub(crate) mod phi;
 pub mod quasi_static;
 pub mod rosenbrock;
+mod rosenbrock_sized;
 pub mod rosenbrock_tableau;
 pub mod tableau;
 #[cfg(test)]
@@ -48,6 +49,31 @@ pub use driver::{
     uniform_times, Trajectory,
 };
 pub use events::{find_events, locate_events, Crossing, Event, EventAction};
+
+/// The largest state dimension with kernels compiled for its size: the
+/// Rosenbrock stages, LU and solves, error norm, dense output and tangent
+/// columns of a system of dimension `n ≤ MAX_SIZED_DIM` run on arrays of
+/// length `n` known at compile time; larger systems use the runtime-sized
+/// routines. Both give the same bits (the same arithmetic in the same order).
+pub const MAX_SIZED_DIM: usize = 16;
+
+/// Whether steppers built from now on use the sized kernels ([`MAX_SIZED_DIM`]).
+static SIZED_KERNELS: std::sync::atomic::AtomicBool = std::sync::atomic::AtomicBool::new(true);
+
+/// Choose, for the whole process, whether steppers built from now on use the
+/// kernels compiled for their dimension (`true`, the default) or the
+/// runtime-sized routines for every dimension (`false`). A stepper keeps the
+/// choice it was built with. The results are the same bits either way; the
+/// switch exists to check exactly that (the command line reads it from the
+/// environment variable `HYBRIDSIM_KERNELS=runtime`).
+pub fn set_sized_kernels(on: bool) {
+    SIZED_KERNELS.store(on, std::sync::atomic::Ordering::Relaxed);
+}
+
+/// Whether steppers built now use the sized kernels (see [`set_sized_kernels`]).
+pub fn sized_kernels() -> bool {
+    SIZED_KERNELS.load(std::sync::atomic::Ordering::Relaxed)
+}
 
 /// Error tolerances: a component is accepted when
 /// `|err_i| ≤ atol + rtol · max(|y_i|, |y_new,i|)` in the RMS norm (Hairer, Nørsett & Wanner I, §II.4).

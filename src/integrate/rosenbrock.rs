@@ -32,6 +32,7 @@
 //! cost per step of one LU of size `n` and `s (1 + k)` triangular solves.
 
 use super::adaptive::{Adaptive, Landing, Method, Start};
+use super::rosenbrock_sized::{self as sized, head};
 use super::rosenbrock_tableau::{RosenbrockTableau, MAX_STAGES, RODAS5P};
 use super::{StepStats, StepperOptions};
 use crate::error::IntegrationError;
@@ -60,6 +61,11 @@ pub struct Rosenbrock<S: System> {
     jac0: Vec<f64>,
     dfdt0: Vec<f64>,
     djdt0: Vec<f64>,
+    /// Whether the kernels compiled for dimension `n` run the steps
+    /// ([`crate::integrate::sized_kernels`]).
+    sized: bool,
+    /// Whether the tableau is [`RODAS5P`] (its coefficients are compiled into the sized kernels).
+    rodas5p: bool,
     work: Workspace,
 }
 
@@ -153,6 +159,8 @@ impl<S: System> Adaptive<Rosenbrock<S>> {
             jac0: vec![0.0; n * n],
             dfdt0: vec![0.0; n],
             djdt0: vec![0.0; if k > 0 { n * n } else { 0 }],
+            sized: start.sized,
+            rodas5p: *tableau == RODAS5P,
             work: Workspace {
                 w: vec![0.0; n * n],
                 lu: Lu::new(n),
@@ -176,84 +184,19 @@ impl<S: System> Rosenbrock<S> {
     pub fn tableau(&self) -> &'static RosenbrockTableau {
         self.tableau
     }
-}
 
-impl<S: System> Method for Rosenbrock<S> {
-    fn augmented(&self) -> &[f64] {
-        &self.z
-    }
-    fn error_order(&self) -> u32 {
-        self.tableau.error_order
-    }
-    /// The embedded order (4 for Rodas5P).
-    fn starting_step_order(&self) -> u32 {
-        self.tableau.error_order
-    }
-    fn rhs(&self, tau: f64, y: &[f64], out: &mut [f64]) {
-        self.system.rhs(tau, y, out);
+    /// Whether the steps run on the kernels compiled for this dimension
+    /// (`n ≤` [`MAX_SIZED_DIM`](crate::integrate::MAX_SIZED_DIM) and
+    /// [`sized_kernels`](crate::integrate::sized_kernels) when the stepper was built).
+    pub fn uses_sized_kernels(&self) -> bool {
+        self.sized
     }
 
-    /// Evaluate `f, J, ∂f/∂τ` (and `∂J/∂τ` with tangents) at the step start,
-    /// once per accepted step: a rejected attempt reuses them.
-    fn prepare(&mut self, tau: f64, stats: &mut StepStats) -> Result<(), IntegrationError> {
-        if self.start_valid {
-            return Ok(());
-        }
-        let y = &self.z[..self.n];
-        self.system.rhs(tau, y, &mut self.f0);
-        self.system.jacobian(tau, y, &mut self.jac0);
-        self.system.time_derivative(tau, y, &mut self.dfdt0);
-        if self.k > 0 {
-            self.system
-                .jacobian_time_derivative(tau, y, &mut self.djdt0);
-        }
-        stats.rhs_evals += 1;
-        stats.jacobian_evals += 1;
-        // (what, first non-finite entry, whether entries are state components)
-        let first_bad = |v: &[f64]| v.iter().position(|x| !x.is_finite());
-        let bad = [
-            ("f(τ, y)", first_bad(&self.f0), true),
-            ("∂f/∂τ", first_bad(&self.dfdt0), true),
-            ("the Jacobian ∂f/∂y", first_bad(&self.jac0), false),
-            ("∂J/∂τ", first_bad(&self.djdt0), false),
-        ]
-        .into_iter()
-        .find_map(|(name, i, by_component)| i.map(|i| (name, i, by_component)));
-        if let Some((name, i, by_component)) = bad {
-            let n = self.n;
-            return Err(IntegrationError::NonFiniteState {
-                tau,
-                what: if by_component {
-                    format!("{name} at the step start is not finite")
-                } else {
-                    format!(
-                        "{name} at the step start is not finite, entry ({}, {})",
-                        i / n,
-                        i % n
-                    )
-                },
-                component: by_component.then_some(i),
-                state: y.to_vec(),
-            });
-        }
-        self.start_valid = true;
-        Ok(())
-    }
-
-    fn start_derivative(&self) -> &[f64] {
-        &self.f0
-    }
-
-    /// Compute the stages of a step of signed size `h` into the workspace
-    /// (`z_new`, `err`, `u`).
-    ///
-    /// # Errors
-    /// [`IntegrationError::LinearSolveFailed`] if `I/(hγ) − J` is singular.
-    fn attempt(
+    /// The stages of a step of signed size `h` on runtime-sized slices (any `n`).
+    fn attempt_runtime(
         &mut self,
         t0: f64,
         h: f64,
-        _level: Option<i64>,
         stats: &mut StepStats,
     ) -> Result<bool, IntegrationError> {
         let (n, k) = (self.n, self.k);
@@ -389,17 +332,8 @@ impl<S: System> Method for Rosenbrock<S> {
         Ok(true)
     }
 
-    fn trial(&self) -> (&[f64], &[f64]) {
-        (&self.work.z_new, &self.work.err)
-    }
-
-    fn last_step(&self) -> (&[f64], &[f64]) {
-        (&self.z_prev, &self.work.err)
-    }
-
-    /// Make the attempted step the current one, with its dense-output vectors
-    /// `K_r = Σ_j H_rj u_j`.
-    fn accept(&mut self, _h: f64) {
+    /// [`Method::accept`] on runtime-sized slices (any `n`).
+    fn accept_runtime(&mut self) {
         let n = self.n;
         let m = self.z.len();
         let tab = self.tableau;
@@ -417,6 +351,195 @@ impl<S: System> Method for Rosenbrock<S> {
         self.z.copy_from_slice(&self.work.z_new);
         self.start_valid = false;
     }
+    /// [`Method::attempt`] on the kernels compiled for dimension `n`
+    /// ([`rosenbrock_sized`](super::rosenbrock_sized)); `None` if there is none.
+    fn attempt_sized(
+        &mut self,
+        t0: f64,
+        h: f64,
+        stats: &mut StepStats,
+    ) -> Option<Result<bool, IntegrationError>> {
+        let start = sized::StepStart {
+            system: &self.system,
+            tableau: self.tableau,
+            k: self.k,
+            z0: &self.z,
+            f0: &self.f0,
+            jac0: &self.jac0,
+            dfdt0: &self.dfdt0,
+            djdt0: &self.djdt0,
+        };
+        let w = &mut self.work;
+        let mut out = sized::StepBuffers {
+            u: &mut w.u,
+            f_stage: &mut w.f_stage,
+            jac_stage: &mut w.jac_stage,
+            dj: &mut w.dj,
+            z_stage: &mut w.z_stage,
+            rhs: &mut w.rhs,
+            z_new: &mut w.z_new,
+            err: &mut w.err,
+        };
+        sized::attempt(self.n, self.rodas5p, &start, &mut out, t0, h, stats)
+    }
+
+    /// [`Method::accept`] on the kernels compiled for dimension `n`; `false`
+    /// (nothing done) if there is none.
+    fn accept_sized(&mut self) -> bool {
+        // The current state becomes the step start without a copy (`z_prev`
+        // is overwritten from `z_new` next).
+        std::mem::swap(&mut self.z_prev, &mut self.z);
+        let w = &self.work;
+        let done = sized::accept(
+            self.n,
+            self.rodas5p,
+            self.tableau,
+            &w.u,
+            &mut self.dense,
+            &w.z_new,
+            &mut self.z,
+        );
+        if !done {
+            std::mem::swap(&mut self.z_prev, &mut self.z);
+            return false;
+        }
+        self.start_valid = false;
+        true
+    }
+
+    /// [`Method::interpolate`] for a state dimension `N` known at compile time.
+    fn interpolate_sized<const N: usize>(&self, t_prev: f64, t_now: f64, t: f64, out: &mut [f64]) {
+        let h = t_now - t_prev;
+        if h == 0.0 {
+            out[..N].copy_from_slice(&self.z[..N]);
+            return;
+        }
+        let theta = (t - t_prev) / h;
+        let theta1 = 1.0 - theta;
+        let (k1, k2, k3): ([f64; N], [f64; N], [f64; N]) = (
+            head(&self.dense),
+            head(&self.dense[N..]),
+            head(&self.dense[2 * N..]),
+        );
+        let (y0, y1): ([f64; N], [f64; N]) = (head(&self.z_prev), head(&self.z));
+        let out = &mut out[..N];
+        for i in 0..N {
+            let poly = k1[i] + theta * (k2[i] + theta * k3[i]);
+            out[i] = theta1 * y0[i] + theta * (y1[i] + theta1 * poly);
+        }
+    }
+}
+
+impl<S: System> Method for Rosenbrock<S> {
+    fn augmented(&self) -> &[f64] {
+        &self.z
+    }
+    fn error_order(&self) -> u32 {
+        self.tableau.error_order
+    }
+    /// The embedded order (4 for Rodas5P).
+    fn starting_step_order(&self) -> u32 {
+        self.tableau.error_order
+    }
+    fn rhs(&self, tau: f64, y: &[f64], out: &mut [f64]) {
+        self.system.rhs(tau, y, out);
+    }
+
+    /// Evaluate `f, J, ∂f/∂τ` (and `∂J/∂τ` with tangents) at the step start,
+    /// once per accepted step: a rejected attempt reuses them.
+    fn prepare(&mut self, tau: f64, stats: &mut StepStats) -> Result<(), IntegrationError> {
+        if self.start_valid {
+            return Ok(());
+        }
+        let y = &self.z[..self.n];
+        self.system.rhs(tau, y, &mut self.f0);
+        self.system.jacobian(tau, y, &mut self.jac0);
+        self.system.time_derivative(tau, y, &mut self.dfdt0);
+        if self.k > 0 {
+            self.system
+                .jacobian_time_derivative(tau, y, &mut self.djdt0);
+        }
+        stats.rhs_evals += 1;
+        stats.jacobian_evals += 1;
+        if self.sized {
+            // One pass without early exits (vectorised) for the usual, finite case.
+            let finite = |v: &[f64]| v.iter().fold(true, |ok, x| ok & x.is_finite());
+            if finite(&self.f0) & finite(&self.dfdt0) & finite(&self.jac0) & finite(&self.djdt0) {
+                self.start_valid = true;
+                return Ok(());
+            }
+        }
+        // (what, first non-finite entry, whether entries are state components)
+        let first_bad = |v: &[f64]| v.iter().position(|x| !x.is_finite());
+        let bad = [
+            ("f(τ, y)", first_bad(&self.f0), true),
+            ("∂f/∂τ", first_bad(&self.dfdt0), true),
+            ("the Jacobian ∂f/∂y", first_bad(&self.jac0), false),
+            ("∂J/∂τ", first_bad(&self.djdt0), false),
+        ]
+        .into_iter()
+        .find_map(|(name, i, by_component)| i.map(|i| (name, i, by_component)));
+        if let Some((name, i, by_component)) = bad {
+            let n = self.n;
+            return Err(IntegrationError::NonFiniteState {
+                tau,
+                what: if by_component {
+                    format!("{name} at the step start is not finite")
+                } else {
+                    format!(
+                        "{name} at the step start is not finite, entry ({}, {})",
+                        i / n,
+                        i % n
+                    )
+                },
+                component: by_component.then_some(i),
+                state: y.to_vec(),
+            });
+        }
+        self.start_valid = true;
+        Ok(())
+    }
+
+    fn start_derivative(&self) -> &[f64] {
+        &self.f0
+    }
+
+    /// Compute the stages of a step of signed size `h` into the workspace
+    /// (`z_new`, `err`, `u`).
+    ///
+    /// # Errors
+    /// [`IntegrationError::LinearSolveFailed`] if `I/(hγ) − J` is singular.
+    fn attempt(
+        &mut self,
+        t0: f64,
+        h: f64,
+        _level: Option<i64>,
+        stats: &mut StepStats,
+    ) -> Result<bool, IntegrationError> {
+        if self.sized {
+            if let Some(result) = self.attempt_sized(t0, h, stats) {
+                return result;
+            }
+        }
+        self.attempt_runtime(t0, h, stats)
+    }
+
+    fn trial(&self) -> (&[f64], &[f64]) {
+        (&self.work.z_new, &self.work.err)
+    }
+
+    fn last_step(&self) -> (&[f64], &[f64]) {
+        (&self.z_prev, &self.work.err)
+    }
+
+    /// Make the attempted step the current one, with its dense-output vectors
+    /// `K_r = Σ_j H_rj u_j`.
+    fn accept(&mut self, _h: f64) {
+        if self.sized && self.accept_sized() {
+            return;
+        }
+        self.accept_runtime()
+    }
 
     fn set_tangent(&mut self, tangent: &[f64]) {
         self.z[self.n..].copy_from_slice(tangent);
@@ -425,6 +548,17 @@ impl<S: System> Method for Rosenbrock<S> {
     /// Order-4 continuous extension of the state (Rodas5P):
     /// `y(θ) = (1 − θ) y0 + θ (y1 + (1 − θ)(K_1 + θ (K_2 + θ K_3)))`, `θ = (τ − τ0)/h`.
     fn interpolate(&self, t_prev: f64, t_now: f64, t: f64, out: &mut [f64]) {
+        if self.sized {
+            macro_rules! sized {
+                ($($n:literal)*) => {
+                    match self.n {
+                        $($n => return self.interpolate_sized::<$n>(t_prev, t_now, t, out),)*
+                        _ => {}
+                    }
+                };
+            }
+            sized!(1 2 3 4 5 6 7 8 9 10 11 12 13 14 15 16);
+        }
         let n = self.n;
         let h = t_now - t_prev;
         if h == 0.0 {
