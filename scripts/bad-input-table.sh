@@ -19,6 +19,8 @@ printf "model = \"pendulum\"\n[parameters]\nk_p = 3\n$axis" > override.toml
 printf "model = \"pendulum\"\n$axis[run]\nt_end = 5\ntransient = 10\n" > short.toml
 printf 'model = "pendulum"\n[[axis]]\nname = "hybrid_state[9]"\nvalues = [0.0]\n' > state9.toml
 printf 'model = "pendulum"\n[[axis]]\nname = "compensator"\nvalues = [0.0, 1.0]\n' > choice-numbers.toml
+mkfifo fifo.toml
+printf 'x\n' > a-file
 while IFS= read -r cmd; do
   [ -z "$cmd" ] && continue
   err="$(eval "\"$bin\" $cmd" 2>&1 >/dev/null)"
@@ -78,4 +80,25 @@ study override.toml --out s
 study short.toml --out s
 study state9.toml --out s
 sweep --param pade_order --values 1.5
+study /dev/zero
+simulate --config /dev/zero
+study fifo.toml
+reproduce --out a-file
+reproduce --out /sys/kernel
+merge
+sweep --values 1
+sweep --param k_p --log --values 1e-320:1:0
+simulate --k-d 1 --n-d 1e-320
+simulate --delay 1e-12
+compare --omega 1e-320
+compare --blocks -1
+interface --omega-min 1e308
+simulate --delay 200 --t-end 100 --system hybrid
+simulate --delay 100 --system hybrid
+simulate --delay 1e6 --delay-model exact --t-end 2e6 --system hybrid
+compare --delay 1000
+compare --omega 1e6
+interface --compensator lead --lead-time 1e-320
+interface --omega-max 1e100
+simulate --l-c 0.9 --delay 0.05 --delay-model exact --t-end 0.04
 CASES
