@@ -1,5 +1,5 @@
 //! `compare` at the defaults (the paper's baseline, τ to 10⁴): the time a user
-//! waits for `hybridsim compare`. Goals (issue 14): ≤ 0.5 s on the 2-core
+//! waits for `hybridsim compare`. Goals: ≤ 0.5 s on the 2-core
 //! machine, and ≥ 20× faster than `compare --solver dp5`.
 //!
 //! Each μ̄ is timed with the default solver, with `exp` (the stand-in for a

@@ -372,7 +372,7 @@ fn sweep_writes_table_json_and_plots_independent_of_threads() {
     }
 }
 
-/// Issue 15 item 8: `sweep` accepted input that makes every point fail alike
+/// Regression: `sweep` accepted input that makes every point fail alike
 /// (a short or non-finite `--hybrid-state`, a horizon without room for the
 /// blocks) and exited 0 with a table of identical errors. Now it is refused
 /// before the first point, with exit 2 and nothing written.
@@ -430,7 +430,7 @@ fn sweep_refuses_input_that_fails_every_point() {
     assert!(rows[2].contains("invalid t_end = 100"), "{}", rows[2]);
 }
 
-/// Issue 15 item 9: messages named internal settings (`blocks`,
+/// Regression: messages named internal settings (`blocks`,
 /// `renormalisation_interval`, `l2_dt`, `interface`), gave impossible ranges
 /// (`[2, 1]`) and printed numbers in hundreds of digits. Each names the flag
 /// typed, states derived limits in flags, and prints numbers short.
@@ -545,7 +545,7 @@ fn analytic_interface_error(omega: f64, k_a: f64, k_i: f64) -> (f64, f64) {
     (t.0.hypot(t.1) - 1.0, t.1.atan2(t.0))
 }
 
-/// Issue 15 item 10: `--k-i 0` and `--k-a 0` were always refused as an
+/// Regression: `--k-i 0` and `--k-a 0` were always refused as an
 /// unstable interface. They are the P controller and the springless actuator;
 /// both models run, and the interface error at Ω is the analytic loop's.
 #[test]

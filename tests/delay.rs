@@ -287,7 +287,7 @@ fn a_diverging_delay_is_refused_before_integration() {
     );
 }
 
-/// Issue 11: `compare --mu-bar 1.2 --delay 0.05 --pade-order 6 --json` and
+/// Regression: `compare --mu-bar 1.2 --delay 0.05 --pade-order 6 --json` and
 /// the same with `--delay-model exact` agree in classification and in λ1
 /// within 3σ (σ of the difference from the two reported standard errors).
 /// At Lc = 0.9, where τd = 0.05 is stable (`hybridsim interface --l-c 0.9

@@ -1,7 +1,9 @@
-//! Output hardening (issue 15, defects 1, 3, 4 and 6), end to end: `--out`
+//! Output hardening, end to end: `--out`
 //! leaves devices, FIFOs and symlinks in place; `simulate` streams with
 //! memory flat in the number of rows; a failed write to stderr never panics
 //! and one to stdout is an error naming it; temporary files never stay behind.
+
+mod common;
 
 use std::fs;
 use std::io::Read;
@@ -159,55 +161,12 @@ fn out_replaces_whatever_is_at_the_path() {
     assert!(v.is_object());
 }
 
-/// Peak resident set of `args` in kB, with stdout discarded: from GNU
-/// time's `-v` report when it is installed, else the highest `VmHWM` read
-/// from `/proc/PID/status` while the child runs.
+/// Peak resident set of `args` in kB ([`common::peak_rss_kb`]).
 fn peak_rss_kb(args: &[&str]) -> u64 {
-    let time = Path::new("/usr/bin/time");
-    let gnu_time = time.exists()
-        && Command::new(time)
-            .args(["-v", "true"])
-            .output()
-            .is_ok_and(|o| String::from_utf8_lossy(&o.stderr).contains("Maximum resident"));
-    if gnu_time {
-        let o = Command::new(time)
-            .arg("-v")
-            .arg(BIN)
-            .args(args)
-            .stdout(Stdio::null())
-            .output()
-            .unwrap();
-        let err = stderr(&o);
-        assert!(o.status.success(), "{err}");
-        let line = err
-            .lines()
-            .find(|l| l.contains("Maximum resident set size"))
-            .unwrap();
-        return line.rsplit(':').next().unwrap().trim().parse().unwrap();
-    }
-    let mut child = Command::new(BIN)
-        .args(args)
-        .stdout(Stdio::null())
-        .spawn()
-        .unwrap();
-    let status = PathBuf::from(format!("/proc/{}/status", child.id()));
-    let mut peak = 0;
-    while child.try_wait().unwrap().is_none() {
-        if let Ok(text) = fs::read_to_string(&status) {
-            if let Some(kb) = text
-                .lines()
-                .find_map(|l| l.strip_prefix("VmHWM:"))
-                .and_then(|v| v.trim().trim_end_matches("kB").trim().parse().ok())
-            {
-                peak = peak.max(kb);
-            }
-        }
-        std::thread::sleep(Duration::from_millis(5));
-    }
-    peak
+    common::peak_rss_kb(BIN, args)
 }
 
-/// Defect 3: 1e6 rows took 220 MB (CSV) and 177 MB (JSON) against 7 MB for
+/// Regression: 1e6 rows took 220 MB (CSV) and 177 MB (JSON) against 7 MB for
 /// 1e4, and `--t-end 1e9 --dt-out 10` aborted allocating 1.6 GB. Streamed,
 /// the peak stays within a few MB of a run of 100 times fewer rows.
 #[test]

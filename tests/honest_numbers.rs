@@ -1,5 +1,5 @@
-//! Error measures only where their premise holds, each with its uncertainty
-//! (issue 15, items 12–14), end to end through `hybridsim compare`.
+//! Error measures only where their premise holds, each with its uncertainty,
+//! end to end through `hybridsim compare`.
 
 use std::process::Command;
 

@@ -1,4 +1,4 @@
-//! End-to-end tests of the interface parts (issue 11): `hybridsim interface`,
+//! End-to-end tests of the interface parts: `hybridsim interface`,
 //! the parts' flags and config keys, and their bad input.
 
 use num_complex::Complex64;
@@ -102,7 +102,7 @@ fn interface_json_has_the_contract_keys_and_the_papers_numbers() {
     assert_eq!(w["hybrid_stable"], true);
 }
 
-/// Issue 11: for each actuator preset the Bode data at three frequencies
+/// Regression: for each actuator preset the Bode data at three frequencies
 /// equal the transfer function computed by hand to 1e-12 relative. Three
 /// log-spaced points from 0.1 to 10 are ω = 0.1, 1, 10.
 #[test]
@@ -260,7 +260,7 @@ fn delay_compensators_and_filtered_pid_are_their_formulas() {
     );
 }
 
-/// Issue 11: `--delay 0` equals no delay, bit for bit.
+/// Regression: `--delay 0` equals no delay, bit for bit.
 #[test]
 fn delay_zero_is_no_delay_bit_for_bit() {
     let base = ["simulate", "--t-end", "3", "--dt-out", "0.5"];

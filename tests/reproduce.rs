@@ -121,7 +121,7 @@ fn the_papers_cases_are_classified_as_in_the_paper() {
     }
 }
 
-/// Regression (issue 15, item 15): Fig. 20 draws μ̄ = 1.114 from three initial
+/// Regression: Fig. 20 draws μ̄ = 1.114 from three initial
 /// states at rest (θ0 = 0, 0.1, −π/2), the −π/2 series being the Ki study's own;
 /// Fig. 19 keeps its three μ̄. The claim names each start's level count.
 #[test]
@@ -190,7 +190,7 @@ fn fig20_draws_three_initial_states_and_its_claim_names_them() {
     }
 }
 
-/// Regression (issue 15, items 12–13): in the reproduction's comparisons the
+/// Regression: in the reproduction's comparisons the
 /// chaos errors are null unless both are chaotic, and `errors_stderr` has
 /// every key of `errors`; the numbers table quotes them with ±.
 #[test]
@@ -451,7 +451,7 @@ fn outputs(dir: &Path) -> Vec<(String, Vec<u8>)> {
     files
 }
 
-/// Issue 15 item 11: report.html and report.md held the wall time and the
+/// Regression: report.html and report.md held the wall time and the
 /// thread count, so they differed after a resume and across --jobs.
 #[test]
 fn reports_are_identical_across_jobs_resumes_and_reruns() {
@@ -505,7 +505,7 @@ fn spawn_reproduce(args: &[&str]) -> std::process::Child {
         .unwrap()
 }
 
-/// Issue 15 item 5: Ctrl-C during the stages after the λ1 sweeps (here the
+/// Regression: Ctrl-C during the stages after the λ1 sweeps (here the
 /// basin map, the only stage of `--only basin`) was swallowed and the run
 /// exited 0. It now exits 130 within a second with the journal intact.
 #[test]
@@ -533,7 +533,7 @@ fn ctrl_c_in_a_late_stage_exits_130_within_a_second() {
     assert_journal_is_valid(&out.join("journal.jsonl"));
 }
 
-/// Issue 15 item 7: two runs into one directory both exited 0 with their
+/// Regression: two runs into one directory both exited 0 with their
 /// journal lines interleaved. The second now exits 2 naming the directory
 /// and the first's process id; the journal stays valid JSON lines.
 #[test]
@@ -559,7 +559,7 @@ fn a_second_run_into_the_same_directory_exits_2() {
     assert_journal_is_valid(&out.join("journal.jsonl"));
 }
 
-/// Issue 14: `--no-showcases` skips the two showcase studies (their figures
+/// `--no-showcases` skips the two showcase studies (their figures
 /// are absent) and keeps the paper's figures.
 #[test]
 fn no_showcases_skips_the_two_showcase_studies() {

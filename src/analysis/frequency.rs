@@ -1,5 +1,5 @@
 //! Frequency response of an interface: Bode data, gain and phase margins,
-//! and the critical delay of a loop (beyond the paper; issue 11).
+//! and the critical delay of a loop (beyond the paper).
 //!
 //! A loop `L(iω)` closed by unity negative feedback, `1 + L = 0`:
 //!
@@ -217,7 +217,7 @@ pub enum MarginLoop {
     Servo,
 }
 
-/// What `hybridsim interface` reports (JSON keys are a contract: issue 11).
+/// What `hybridsim interface` reports (JSON keys are a contract).
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct InterfaceReport {
     /// `T(s)`'s numerator `Dc`, highest power first.
@@ -380,7 +380,7 @@ pub fn interface_report(
 mod tests {
     use super::*;
 
-    /// Issue 11: `L0 = K/(s + a)` with the delay `e^{−sτ}`, i.e.
+    /// `L0 = K/(s + a)` with the delay `e^{−sτ}`, i.e.
     /// `ẋ = −a x − K x(t − τ)`, is stable exactly for
     /// `τ < arccos(−a/K)/√(K² − a²)` (Hayes 1950; Hale & Verduyn Lunel 1993, §5.2).
     #[test]

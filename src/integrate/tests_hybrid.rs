@@ -234,7 +234,7 @@ fn fast_interface_edge_of_the_envelope() {
     // exponential method treats gravity explicitly, and its coupling into the
     // interface row grows like 1/Ma; inside the envelope its error must stay
     // within the bound that held at the paper's Ma = 0.5 before the fast mode
-    // was set in closed form (2e-5). Measured (session 7) 2.0e-8 at Ma = 0.5
+    // was set in closed form (2e-5). Measured 2.0e-8 at Ma = 0.5
     // and 6.2e-6 at Ma = 2e-9 (one fast mode, λ = −5.9e11; why the edge is
     // 300× worse than the paper's Ma is not analysed); before: 6.9e-6 and
     // 1.6e-5, and outside, at Ma = 3e-10, 1.6e-4.

@@ -59,7 +59,7 @@ fn assert_stored_trajectory<S: System + RigidStart>(
     }
 }
 
-/// Issue 11: the general construction reproduces the hand-eliminated
+/// The general construction reproduces the hand-eliminated
 /// hybrid it replaced. Reference values: the same rigid start (0.3, −0.2),
 /// Rodas5P at rtol = atol = 1e-13, sampled at τ = 2 and 5 with the code of
 /// `main` at commit 2ec0066 (before the general construction: PI by Eq. 25
@@ -88,7 +88,7 @@ fn pendulum_general_construction_reproduces_the_hand_eliminated_trajectories() {
     }
 }
 
-/// Issue 11: as the pendulum's test of the same name (above),
+/// As the pendulum's test of the same name (above),
 /// the reference values from `main` at commit 2ec0066 (PI, and PID with
 /// full control–structure interaction, whose old form differentiated
 /// (D1) for xc‴), rigid start (0.3, −0.2), Rodas5P at 1e-13, τ = 2 and 5.

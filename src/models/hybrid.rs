@@ -565,7 +565,7 @@ pub(crate) mod tests {
         x
     }
 
-    /// Issue 11: the general construction realises `θp = T(s) θc` for any
+    /// The general construction realises `θp = T(s) θc` for any
     /// proper loop. Independent check through the linear part: with the
     /// moment `q` as input, `ẋ = L x + σ q` (σ = ∂f/∂τ / μ′), the responses
     /// `H_c = (sI − L)⁻¹σ|₀`, `H_p = …|₂` must satisfy `H_p/H_c = Dc(s)/Dp(s)`
@@ -886,7 +886,7 @@ pub(crate) mod tests {
         assert!((tr - h.jacobian_trace()).abs() < 1e-9 * tr.abs());
     }
 
-    /// Issue 15 item 10: with `Ki = 0` (P control) or `Ka = 0` (no actuator
+    /// Regression: with `Ki = 0` (P control) or `Ka = 0` (no actuator
     /// spring) the interface is second order, so the hybrid has four states,
     /// and its last rate satisfies Eq. 25 written out for that loop.
     #[test]
@@ -918,7 +918,7 @@ pub(crate) mod tests {
         }
     }
 
-    /// Issue 15 item 9: `--l-c 1e-308` was blamed on the interface ("expected
+    /// Regression: `--l-c 1e-308` was blamed on the interface ("expected
     /// a non-singular highest-derivative system").
     #[test]
     fn a_vanishing_computational_piece_is_blamed_on_l_c() {

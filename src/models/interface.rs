@@ -1457,7 +1457,7 @@ mod tests {
         c * g / (1.0 + c * g)
     }
 
-    /// Issue 15 item 10: `Ki = 0` was refused as "unstable interface … root
+    /// Regression: `Ki = 0` was refused as "unstable interface … root
     /// with Re >= 0 (0.000000 +0.000000i)". The P controller is the coprime
     /// form of `(Kp s + 0)/s`: a second-order loop `T = Kp G/(1 + Kp G)`.
     #[test]
@@ -1487,7 +1487,7 @@ mod tests {
         assert_eq!((pd.d_c.degree(), pd.order()), (2, 2));
     }
 
-    /// Issue 15 item 10: `Ka = 0` likewise. The springless actuator
+    /// Regression: `Ka = 0` likewise. The springless actuator
     /// `γa s/(Ma s² + γa s)` is `γa/(Ma s + γa)`.
     #[test]
     fn ka_zero_is_the_springless_actuator_not_an_unstable_loop() {

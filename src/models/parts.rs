@@ -256,7 +256,7 @@ mod tests {
         );
     }
 
-    /// Issue 11: the phase of the Padé approximant matches `−ωτd` to 1e-6 at
+    /// The phase of the Padé approximant matches `−ωτd` to 1e-6 at
     /// `ωτd ≤ 1` for order ≥ 4, and its magnitude is 1 (all-pass).
     #[test]
     fn pade_phase_matches_the_delay_for_order_four_and_up() {

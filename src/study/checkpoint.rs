@@ -484,7 +484,7 @@ mod tests {
         assert_eq!(j.completed(), 0);
     }
 
-    /// Issue 15 item 9: an edited header was reported as "different settings
+    /// Regression: an edited header was reported as "different settings
     /// (run key X, this run X)", the same key twice. A key that is not one is
     /// called a damaged header, quoted so that the difference shows.
     #[test]
@@ -506,7 +506,7 @@ mod tests {
         );
     }
 
-    /// Issue 15 item 7: interleaved lines from two runs were read back. A
+    /// Regression: interleaved lines from two runs were read back. A
     /// line failing its checksum is dropped (recomputed), the rest kept.
     #[test]
     fn journal_lines_failing_their_checksum_are_not_reused() {

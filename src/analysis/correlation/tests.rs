@@ -437,7 +437,7 @@ fn window_range_follows_a_slowly_bending_slope() {
 
 #[test]
 fn a_narrow_scaling_region_is_fitted_and_flagged() {
-    // Regression (issue 15 item 14): with the local slope 2 + 0.15 x bending by
+    // Regression: with the local slope 2 + 0.15 x bending by
     // 0.35 per decade, no window of slopes within 0.1 of their mean spans a
     // decade; ν used to be missing. Now the widest window is fitted and flagged.
     let kappa = 0.15;

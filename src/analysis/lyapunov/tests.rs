@@ -512,7 +512,7 @@ fn agree_within_3_sigma(a: &LyapunovSpectrum, b: &LyapunovSpectrum) -> bool {
 
 #[test]
 fn continuous_qr_with_default_settings_gets_the_lorenz_spectrum() {
-    // Regression (issue 15 item 16): the frame drifted off orthonormality at
+    // Regression: the frame drifted off orthonormality at
     // e^{2·14.6 τ} and the step size underflowed at τ ≈ 0.47.
     let (d, c) = both_methods(&Lorenz::default(), &[1.0, 1.0, 20.0], 100.0, 2100.0);
     assert!(agree_within_3_sigma(&d, &c), "{d:?}\n{c:?}");
@@ -577,7 +577,7 @@ fn continuous_qr_with_default_settings_gets_the_forced_van_der_pol_spectrum() {
 
 #[test]
 fn auto_closure_decides_from_the_transient_not_the_initial_state() {
-    // Regression (issue 15 item 17): |tr J|·Δτ at τ = 0 is 0 from (1, 0) and
+    // Regression: |tr J|·Δτ at τ = 0 is 0 from (1, 0) and
     // 5·8 = 40 from (3, 0), so the old rule chose differently for one attractor.
     let s = LyapunovSettings {
         transient: 200.0,
@@ -664,7 +664,7 @@ fn constant_trace_systems_decide_before_integrating() {
     );
 }
 
-/// Issue 15 item 9: a horizon too short for the blocks was reported as
+/// Regression: a horizon too short for the blocks was reported as
 /// "invalid blocks = 20: expected an integer in [2, 1]", and one barely past
 /// the transient as an invalid `renormalisation_interval` with a 25-digit
 /// range. The horizon is blamed, with the least `t_end` that works.

@@ -319,7 +319,7 @@ fn preview() {
     }
 }
 
-/// Issue 15 item 2: a log axis over 300 decades (a sweep of k_d over
+/// Regression: a log axis over 300 decades (a sweep of k_d over
 /// 1e-300, 1) hung in plotters' logarithmic key points. It is cut to
 /// [`super::render::MAX_LOG_DECADES`] decades, says so, and renders at once.
 #[test]

@@ -50,7 +50,7 @@ fn regular_file_is_replaced_atomically_and_no_temporary_stays() {
 
 #[test]
 fn temporary_files_left_behind_on_a_failed_write() {
-    // Defect 6: a full disk left `.NAME.tmp-PID` behind on every failed write.
+    // Regression: a full disk left `.NAME.tmp-PID` behind on every failed write.
     let dir = tempfile::tempdir().unwrap();
     let p = dir.path().join("results.json");
     fs::write(&p, "old").unwrap();
@@ -78,7 +78,7 @@ fn temporary_files_left_behind_on_a_failed_write() {
 
 #[test]
 fn out_replaces_a_symlink_instead_of_its_target() {
-    // Defect 1: a symlink was replaced by a regular file; now its target is written.
+    // Regression: a symlink was replaced by a regular file; now its target is written.
     let dir = tempfile::tempdir().unwrap();
     let d = dir.path();
     fs::create_dir(d.join("real")).unwrap();
@@ -114,7 +114,7 @@ fn out_replaces_a_symlink_instead_of_its_target() {
 
 #[test]
 fn out_replaces_a_fifo_or_device_with_a_regular_file() {
-    // Defect 1: devices and FIFOs were replaced by the renamed temporary.
+    // Regression: devices and FIFOs were replaced by the renamed temporary.
     let dir = tempfile::tempdir().unwrap();
     let fifo = dir.path().join("pipe");
     assert!(Command::new("mkfifo")

@@ -42,7 +42,7 @@ fn in_memory_json<M: Serialize>(sim: &Simulation<M>) -> Vec<u8> {
     v
 }
 
-/// Defect 3 needs streaming; the CSV bytes stay those of the in-memory writer.
+/// Streamed, the CSV bytes stay those of the in-memory writer.
 #[test]
 fn streamed_csv_is_byte_identical_to_the_in_memory_csv() {
     for s in settings() {
@@ -129,7 +129,7 @@ impl Write for Recorder<'_> {
     }
 }
 
-/// Defect 3: `simulate` held every sample (and the whole CSV) in memory.
+/// Regression: `simulate` held every sample (and the whole CSV) in memory.
 /// Streamed, rows reach the writer while later chunks are not yet computed,
 /// one row per write, and each chunk holds at most `CHUNK_TIMES` times.
 #[test]
