@@ -15,12 +15,13 @@ use hybridsim::analysis::correlation::{
     correlation_exponent, CorrelationSettings, Metric, PeriodicComponent, ScalingRegion,
 };
 use hybridsim::analysis::frequency::{
-    bode, interface_report, log_frequencies, BodePoint, InterfaceReport, Scan,
+    bode, interface_report, log_frequencies, BodePoint, InterfaceReport, Scan, MAX_BODE_FREQUENCY,
 };
 use hybridsim::analysis::lyapunov::lyapunov_spectrum_with_progress;
 use hybridsim::analysis::poincare::stroboscopic_section;
 use hybridsim::integrate::{Solver, Tolerances};
 use hybridsim::models::exact_delay::ExactDelayModel;
+use hybridsim::models::registry::short;
 use hybridsim::models::{
     model_info, DuffingParameters, Interface, InterfaceParts, Parameters, SplitSystem, MODELS,
 };
@@ -77,6 +78,7 @@ fn integration_detail(e: &hybridsim::IntegrationError) -> (Option<f64>, &'static
         I::PaceBeyondBudget { tau, .. } => (Some(*tau), "pace_beyond_budget"),
         I::NonFiniteState { tau, .. } => (Some(*tau), "non_finite_state"),
         I::LinearSolveFailed { tau, .. } => (Some(*tau), "linear_solve_failed"),
+        I::VelocityBeyondBound { tau, .. } => (Some(*tau), "velocity_beyond_bound"),
         I::InvalidSetting { .. } => (None, "invalid_setting"),
         _ => (None, "integration"),
     }
@@ -111,9 +113,11 @@ pub(crate) fn to_pyerr(py: Python<'_>, failure: Failure) -> PyErr {
             | E::Config { .. }
             | E::UnstableInterface { .. }
             | E::UnstableHybrid { .. } => PyValueError::new_err(e.to_string()),
-            E::Integration(I::InvalidSetting { .. } | I::BeyondStabilityBudget { .. }) => {
-                PyValueError::new_err(e.to_string())
-            }
+            E::Integration(
+                I::InvalidSetting { .. }
+                | I::BeyondStabilityBudget { .. }
+                | I::ForcingBeyondBudget { .. },
+            ) => PyValueError::new_err(e.to_string()),
             E::Integration(i) => {
                 let (tau, kind) = integration_detail(i);
                 computation_error::<IntegrationError>(py, e.to_string(), tau, kind)
@@ -656,12 +660,16 @@ fn interface_json<'py>(
         // The CLI's checks, in its order, before the parameters'.
         if !(omega_min > 0.0 && omega_min.is_finite()) {
             return Err(Failure::Usage(format!(
-                "invalid --omega-min {omega_min}: expected a finite number > 0"
+                "invalid --omega-min {}: expected a finite number > 0",
+                short(omega_min)
             )));
         }
-        if !(omega_max > omega_min && omega_max.is_finite()) {
+        if !(omega_max > omega_min && omega_max <= MAX_BODE_FREQUENCY) {
             return Err(Failure::Usage(format!(
-                "invalid --omega-max {omega_max}: expected a finite number > --omega-min {omega_min}"
+                "invalid --omega-max {}: expected a number > --omega-min {} and at most {}",
+                short(omega_max),
+                short(omega_min),
+                short(MAX_BODE_FREQUENCY)
             )));
         }
         let points = match usize::try_from(points) {

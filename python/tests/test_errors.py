@@ -112,4 +112,10 @@ def test_failed_integration_raises_integration_error_with_tau():
     assert isinstance(err, hybridsim.ComputationError)
     assert isinstance(err.tau, float) and 0 <= err.tau < 100
     assert err.reason == str(err)
-    assert err.kind in {"step_size_too_small", "non_finite_state", "too_many_steps", "pace_beyond_budget"}
+    assert err.kind in {
+        "step_size_too_small",
+        "non_finite_state",
+        "too_many_steps",
+        "pace_beyond_budget",
+        "velocity_beyond_bound",
+    }

@@ -41,6 +41,12 @@ pub struct BodePoint {
     pub phase: f64,
 }
 
+/// The highest Bode frequency: past it a loop of relative degree 20 (a
+/// Padé-10 delay behind a compensated PID loop) has `|T(iω)|` near the
+/// smallest double, and the model's time scales (its fastest poles) are
+/// decades below it.
+pub const MAX_BODE_FREQUENCY: f64 = 1e12;
+
 /// `n ≥ 2` frequencies spaced evenly in `log ω` from `lo` to `hi`.
 pub fn log_frequencies(lo: f64, hi: f64, n: usize) -> Vec<f64> {
     let n = n.max(2);

@@ -5,7 +5,9 @@ use super::args::{prepare_output_dir, with_model, ModelArgs, UsageError};
 use super::out::Output;
 use anyhow::{Context, Result};
 use clap::Args;
-use hybridsim::analysis::frequency::{bode, interface_report, log_frequencies, Scan};
+use hybridsim::analysis::frequency::{
+    bode, interface_report, log_frequencies, Scan, MAX_BODE_FREQUENCY,
+};
 use hybridsim::models::registry::short;
 use hybridsim::models::{Interface, SplitSystem};
 use hybridsim::output::bode::{bode_csv, bode_figure, report_text};
@@ -34,12 +36,6 @@ pub struct InterfaceArgs {
     #[arg(long, default_value_t = 400)]
     points: usize,
 }
-
-/// The highest Bode frequency: past it a loop of relative degree 20 (a
-/// Padé-10 delay behind a compensated PID loop) has `|T(iω)|` near the
-/// smallest double, and the model's time scales (its fastest poles) are
-/// decades below it.
-const MAX_BODE_FREQUENCY: f64 = 1e12;
 
 /// The report, the Bode data and the figure's title for model `p`.
 fn report_of<M: SplitSystem>(
