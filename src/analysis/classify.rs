@@ -215,7 +215,8 @@ fn validate<P: AsRef<[f64]>>(section: &[P], settings: &ClassifySettings) -> Resu
     Ok(dim)
 }
 
-fn distance(a: &[f64], b: &[f64], angles: &[usize]) -> f64 {
+/// Max-norm distance of two section points, angle components on the circle.
+pub(crate) fn distance(a: &[f64], b: &[f64], angles: &[usize]) -> f64 {
     a.iter()
         .zip(b)
         .enumerate()

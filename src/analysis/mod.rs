@@ -35,7 +35,8 @@ pub use norms::{
     L2Accumulator, L2ErrorSeries, L2Measure, PieceSamples,
 };
 pub use poincare::{
-    hyperplane_section, stroboscopic_section, stroboscopic_section_interruptible, Hyperplane,
+    hyperplane_section, stroboscopic_section, stroboscopic_section_interruptible,
+    stroboscopic_section_observed, Hyperplane,
     HyperplaneSection, SectionSettings, StroboscopicSection,
 };
 pub use proportion::{wilson_interval, WILSON_Z_95};

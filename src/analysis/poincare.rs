@@ -8,12 +8,13 @@ pub use super::angle::wrap_angle;
 use crate::error::{Error, Result};
 use crate::integrate::events::{find_events, Crossing};
 use crate::integrate::{
-    make_stepper, sample_at_interruptible, Solver, StepStats, StepperOptions, Tolerances,
+    make_stepper, sample_at_observed, Solver, StepStats, StepperOptions, Tolerances,
 };
 use crate::system::System;
 use serde::{Deserialize, Serialize};
 #[cfg(test)]
 use std::f64::consts::{PI, TAU};
+use std::ops::ControlFlow;
 use std::sync::atomic::AtomicBool;
 
 /// Settings of a stroboscopic section.
@@ -110,6 +111,28 @@ pub fn stroboscopic_section_interruptible<S: System>(
     settings: &SectionSettings,
     interrupt: Option<&AtomicBool>,
 ) -> Result<StroboscopicSection> {
+    stroboscopic_section_observed(system, t0, y0, settings, interrupt, &mut |_, _| {
+        ControlFlow::Continue(())
+    })
+}
+
+/// [`stroboscopic_section_interruptible`] that shows each section point to
+/// `observe` as it is reached: its index `k` (the point at `τ_k = t0 + k·2π/Ω`)
+/// and the state, angles **unwrapped**. [`ControlFlow::Break`] ends the run
+/// there: the section returned holds the points up to and including that one,
+/// each bit-identical to the same point of the full run (the steps do not
+/// depend on the observer).
+///
+/// # Errors
+/// As [`stroboscopic_section_interruptible`].
+pub fn stroboscopic_section_observed<S: System>(
+    system: &S,
+    t0: f64,
+    y0: &[f64],
+    settings: &SectionSettings,
+    interrupt: Option<&AtomicBool>,
+    observe: &mut dyn FnMut(usize, &[f64]) -> ControlFlow<()>,
+) -> Result<StroboscopicSection> {
     let period = system
         .forcing_period()
         .ok_or_else(|| Error::invalid("system", "unforced", "a periodically forced system"))?;
@@ -150,9 +173,18 @@ pub fn stroboscopic_section_interruptible<S: System>(
         ..StepperOptions::default()
     };
     let mut stepper = make_stepper(settings.solver, system, t0, y0, &[], options)?;
-    let traj =
-        sample_at_interruptible(stepper.as_mut(), &times, interrupt)?.ok_or(Error::Interrupted)?;
     let skip = usize::from(first > 0);
+    let mut seen = 0;
+    let mut observer = |_t: f64, y: &[f64]| {
+        seen += 1;
+        if seen > skip {
+            observe(first + seen - 1 - skip, y)
+        } else {
+            ControlFlow::Continue(())
+        }
+    };
+    let traj = sample_at_observed(stepper.as_mut(), &times, interrupt, &mut observer)?
+        .ok_or(Error::Interrupted)?;
     let dim = system.dim();
     let angle_indices = system.angle_indices();
     let unwrapped: Vec<f64> = traj.y[skip * dim..].to_vec();

@@ -41,6 +41,11 @@ pub struct ReproduceArgs {
     /// not the paper's); every paper figure, number and claim is still made.
     #[arg(long)]
     no_showcases: bool,
+    /// Run every basin-map cell (`basin`, `study_basin`) to its full horizon
+    /// instead of stopping a run once its section has settled on a periodic
+    /// orbit; the outputs are then those of a run without the early stop.
+    #[arg(long)]
+    full_horizon: bool,
     /// Discard an existing journal (`OUT/journal.jsonl`) instead of resuming
     /// from it; needed when the settings changed.
     #[arg(long)]
@@ -60,6 +65,10 @@ pub fn run(a: ReproduceArgs) -> Result<()> {
         super::args::SolverChoice::Exp => Solver::Exp,
         super::args::SolverChoice::Exprb => Solver::Exprb,
     };
+    if a.full_horizon {
+        settings.basin.early_stop = false;
+        settings.showcase.basin.early_stop = false;
+    }
     if let Some(only) = &a.only {
         let mut set = BTreeSet::new();
         for name in only {

@@ -5,6 +5,7 @@
 //! stepper's dense output, so requested times never constrain the step size
 //! (SciPy's `solve_ivp(t_eval=…)` works the same way).
 
+use std::ops::ControlFlow;
 use std::sync::atomic::{AtomicBool, Ordering};
 
 use super::{StepStats, Stepper};
@@ -232,6 +233,25 @@ pub fn sample_at_interruptible(
     times: &[f64],
     interrupt: Option<&AtomicBool>,
 ) -> Result<Option<Trajectory>, IntegrationError> {
+    sample_at_observed(stepper, times, interrupt, &mut |_, _| ControlFlow::Continue(()))
+}
+
+/// [`sample_at_interruptible`] that shows each sample `(t, y)` to `observe`
+/// as soon as it is taken; [`ControlFlow::Break`] ends the run there, and the
+/// trajectory returned holds the samples up to and including that one.
+///
+/// The steps taken do not depend on the observer (the stepper still steps
+/// towards the last time), so every sample before a stop is bit-identical to
+/// the same sample of an uninterrupted run.
+///
+/// # Errors
+/// As [`sample_at`].
+pub fn sample_at_observed(
+    stepper: &mut dyn Stepper,
+    times: &[f64],
+    interrupt: Option<&AtomicBool>,
+    observe: &mut dyn FnMut(f64, &[f64]) -> ControlFlow<()>,
+) -> Result<Option<Trajectory>, IntegrationError> {
     let n = stepper.dim();
     let start_stats = stepper.stats();
     let t0 = stepper.t();
@@ -273,11 +293,15 @@ pub fn sample_at_interruptible(
             stepper.step(t_last)?;
         }
         out.t.push(tr);
-        if tr == stepper.t() {
-            out.y.extend_from_slice(stepper.state());
+        let sample = if tr == stepper.t() {
+            stepper.state()
         } else {
             stepper.interpolate(tr, &mut y);
-            out.y.extend_from_slice(&y);
+            &y
+        };
+        out.y.extend_from_slice(sample);
+        if observe(tr, sample).is_break() {
+            break;
         }
     }
     out.stats = stats_since(stepper.stats(), start_stats);

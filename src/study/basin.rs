@@ -32,16 +32,55 @@
 //!
 //! Cells are independent and are collected in grid order, so the map does not
 //! depend on the number of rayon threads.
+//!
+//! # Stopping a run when its label is known
+//!
+//! With [`BasinSettings::early_stop`] (on in `reproduce`; off with
+//! `--full-horizon` and in [`BasinSettings::default`]) each run advances the
+//! section period by period from `τ = 0` and ends at the first section point
+//! `τ_j = j·2π/Ω` where the section has **settled** on a period-`n` orbit:
+//! 1. `n` is the smallest period the full horizon's search could test
+//!    (`n ≤ n_max` and `min(M, tail_periods − n) ≥ 2n`) for which each of the
+//!    last `K = max(`[`SETTLED_REPEATS`]` = 48, 2n)` points repeats the point
+//!    `n` periods earlier, `|x_k − x_{k−n}| ≤ tolerance` (max-norm, wrapped
+//!    angles on the circle: the classification's distance and tolerance,
+//!    1e-4 by default, 10³ × the solver's 1e-7);
+//! 2. the winding is consistent with the period: over every one of those `n`-period
+//!    spans each angle advanced by the same whole number of turns `m`
+//!    (`θ_k − θ_{k−n} = 2πm` within the tolerance, one `m` per angle);
+//! 3. the repeats are not growing: the largest distance over the newer half
+//!    of the window is at most the largest over the older half (an attracting orbit
+//!    contracts towards the solver's noise; a section that nearly repeats and
+//!    then drifts away — the case [`BasinSettings::undetermined_factor`]
+//!    labels undetermined at the cap — grows);
+//! 4. the full horizon's label of the tail `k = transient_periods, …, cap`
+//!    (`cap = transient_periods + tail_periods − 1`), its points after `j`
+//!    continued on the cycle `x_{j−n+1}, …, x_j` (angles advanced `m` turns per
+//!    cycle), is periodic with the same `n`. That label — the same period
+//!    search and winding as at the cap, on the tail the settled orbit traces —
+//!    is the cell's label, so the period, direction and class are those the
+//!    full horizon gives a settled orbit; its `recurrence_distance` is the
+//!    largest distance of the window.
+//!
+//! A run that never settles (chaotic, undetermined, a period the tail cannot
+//! show) runs to the cap and is labelled from its tail exactly as without the
+//! early stop (its tail points are bit-identical: the steps do not depend on
+//! where the run is watched); a failed integration stops where it failed.
+//! Each [`Attractor`] records `stopped_at` (the forcing periods integrated,
+//! `j`, the cap, or the last point before a failure) and `stop_reason`
+//! ([`StopReason`]: `periodic`, `cap`, `failed`).
 
 use std::f64::consts::{PI, TAU};
+use std::ops::ControlFlow;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
 
+use crate::analysis::classify::distance;
 use crate::analysis::{
-    detect_period, lyapunov_spectrum, rotation, stroboscopic_section, ClassifySettings,
-    LambdaEstimate, LyapunovSettings, SectionSettings,
+    detect_period, lyapunov_spectrum, rotation, stroboscopic_section_observed, wrap_angle,
+    ClassifySettings, LambdaEstimate, LyapunovSettings, SectionSettings,
 };
 use crate::error::{Error, Result};
 use crate::integrate::{Solver, Tolerances};
@@ -83,6 +122,13 @@ pub struct BasinSettings {
     pub solver: Solver,
     /// Tolerances. Default 1e-7 (relative and absolute).
     pub tolerances: Tolerances,
+    /// Stop each run as soon as its section has settled on a periodic orbit
+    /// (the rule in the module docs) instead of always integrating to the cap,
+    /// `transient_periods + tail_periods`. Default `false` (every run to the
+    /// cap); `reproduce` turns it on unless `--full-horizon`. Left out of the
+    /// serialised settings when `false`, so full-horizon settings read as before.
+    #[serde(skip_serializing_if = "std::ops::Not::not")]
+    pub early_stop: bool,
 }
 
 impl Default for BasinSettings {
@@ -99,6 +145,7 @@ impl Default for BasinSettings {
             undetermined_factor: 100.0,
             solver: Solver::Stiff,
             tolerances: Tolerances::default(),
+            early_stop: false,
         }
     }
 }
@@ -252,6 +299,29 @@ impl Direction {
     }
 }
 
+/// Why a run ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum StopReason {
+    /// Its section settled on a periodic orbit (the rule in the module docs).
+    Periodic,
+    /// The cap, `transient_periods + tail_periods − 1` forcing periods: a full run.
+    Cap,
+    /// The integration failed.
+    Failed,
+}
+
+impl StopReason {
+    /// `"periodic"`, `"cap"` or `"failed"`.
+    pub fn as_str(self) -> &'static str {
+        match self {
+            StopReason::Periodic => "periodic",
+            StopReason::Cap => "cap",
+            StopReason::Failed => "failed",
+        }
+    }
+}
+
 /// The attractor one system reached from one initial state.
 #[derive(Debug, Clone, PartialEq, Serialize)]
 pub struct Attractor {
@@ -264,8 +334,15 @@ pub struct Attractor {
     /// the mean position over the tail (a length).
     pub turns_per_period: f64,
     /// Best `max_k |x_k − x_{k−n}|` of the period search (`None` if nothing was testable
-    /// or the integration failed).
+    /// or the integration failed); for a run stopped on a settled orbit, the
+    /// largest distance over the repeats that settled it.
     pub recurrence_distance: Option<f64>,
+    /// Forcing periods integrated: the index `k` of the last section point
+    /// reached, `τ_k = k · 2π/Ω` (the cap `transient_periods + tail_periods − 1`
+    /// for a full run; the last point before a failure).
+    pub stopped_at: usize,
+    /// Why the run ended there.
+    pub stop_reason: StopReason,
 }
 
 impl Attractor {
@@ -278,12 +355,14 @@ impl Attractor {
         }
     }
 
-    fn failed() -> Self {
+    fn failed(stopped_at: usize) -> Self {
         Attractor {
             kind: AttractorKind::Undetermined,
             direction: Direction::Oscillating,
             turns_per_period: f64::NAN,
             recurrence_distance: None,
+            stopped_at,
+            stop_reason: StopReason::Failed,
         }
     }
 
@@ -293,36 +372,48 @@ impl Attractor {
     }
 }
 
-/// Label the attractor `system` reaches from `y0` (cheap: section + period
-/// search + winding of the position component `piece.position`, or its mean
-/// for a length).
+/// Consecutive section points that must each repeat the point `n` periods
+/// earlier before a run stops on a period-`n` orbit (at least `2n`, so every
+/// phase of the orbit repeats twice, as [`detect_period`] asks).
 ///
-/// # Errors
-/// [`Error::InvalidParameter`] for bad settings or an unforced system; integration failures.
-pub fn attractor_of<S: System>(
-    system: &S,
-    y0: &[f64],
-    piece: Piece,
-    coordinate: Coordinate,
-    settings: &BasinSettings,
-) -> Result<Attractor> {
-    let period = system
-        .forcing_period()
-        .ok_or_else(|| Error::invalid("system", "unforced", "a periodically forced system"))?;
-    let section = stroboscopic_section(system, 0.0, y0, &settings.section_settings(period))?;
+/// Why 48: a near-repeat that is not an attractor (a passage by a periodic
+/// saddle, the slow drift of a long transient) stays within the tolerance for
+/// a few periods only; 48 in a row — three quarters of the classification's
+/// window `M = 64` — with distances that do not grow is the evidence the
+/// classification itself accepts, on fewer points. On the maps of
+/// `reproduce` (41 × 41 cells at μ̄ = 1.114 and 0.7 checked against full runs)
+/// no cell stopped this way changes its label.
+pub const SETTLED_REPEATS: usize = 48;
+
+/// How the section's period search is set up for `system`, and the largest
+/// period the full horizon's search can test: `n` with
+/// `min(M, tail_periods − n) ≥ 2n` ([`detect_period`]'s rule), at most `n_max`.
+fn classify_settings(angles: Vec<usize>, settings: &BasinSettings) -> (ClassifySettings, usize) {
     let mut cs = settings.classify.clone();
-    cs.angle_components = system.angle_indices();
-    let points: Vec<&[f64]> = (0..section.len()).map(|k| section.point(k)).collect();
-    let detection = detect_period(&points, &cs)?;
-    let position: Vec<f64> = section
-        .unwrapped
-        .chunks(section.dim)
-        .map(|row| row[piece.position])
-        .collect();
+    cs.angle_components = angles;
+    let testable = (1..=cs.n_max)
+        .take_while(|&n| n < settings.tail_periods && cs.tail.min(settings.tail_periods - n) >= 2 * n)
+        .last()
+        .unwrap_or(0);
+    (cs, testable)
+}
+
+/// Label a section tail: the period search on its wrapped `points`, the
+/// winding of the unwrapped `position` over `times` (or its mean, for a length).
+#[allow(clippy::too_many_arguments)]
+fn label_tail(
+    times: &[f64],
+    points: &[&[f64]],
+    position: &[f64],
+    period: f64,
+    coordinate: Coordinate,
+    cs: &ClassifySettings,
+    settings: &BasinSettings,
+    stop: (usize, StopReason),
+) -> Result<Attractor> {
+    let detection = detect_period(points, cs)?;
     let winding = match coordinate {
-        Coordinate::Angle => {
-            rotation(&section.times, &position, TAU / period)?.turns_per_forcing_period
-        }
+        Coordinate::Angle => rotation(times, position, TAU / period)?.turns_per_forcing_period,
         Coordinate::Length => position.iter().sum::<f64>() / position.len().max(1) as f64,
     };
     let kind = match detection.period {
@@ -351,7 +442,263 @@ pub fn attractor_of<S: System>(
         direction,
         turns_per_period: winding,
         recurrence_distance: detection.recurrence_distance,
+        stopped_at: stop.0,
+        stop_reason: stop.1,
     })
+}
+
+/// The section of one run as it grows, and the settled-orbit test of the
+/// module docs on it.
+struct Settling<'a> {
+    period: f64,
+    piece: Piece,
+    coordinate: Coordinate,
+    cs: &'a ClassifySettings,
+    settings: &'a BasinSettings,
+    testable: usize,
+    dim: usize,
+    /// Points `k = 0, 1, …`, angles unwrapped.
+    unwrapped: Vec<f64>,
+    /// The same, angles wrapped.
+    wrapped: Vec<f64>,
+}
+
+impl Settling<'_> {
+    fn row(v: &[f64], dim: usize, k: usize) -> &[f64] {
+        &v[k * dim..(k + 1) * dim]
+    }
+
+    /// Add point `k` and, if the section has settled, the label the full
+    /// horizon gives the orbit it settled on.
+    fn push(&mut self, k: usize, y: &[f64]) -> Option<Attractor> {
+        debug_assert_eq!(k * self.dim, self.unwrapped.len());
+        self.unwrapped.extend_from_slice(y);
+        self.wrapped.extend_from_slice(y);
+        let angles = &self.cs.angle_components;
+        for &a in angles {
+            self.wrapped[k * self.dim + a] = wrap_angle(y[a]);
+        }
+        let (n, worst) = self.repeating(k)?;
+        let turns = self.whole_turns(k, n)?;
+        let label = self.extrapolated_label(k, n, &turns).ok()?;
+        (label.kind == AttractorKind::Periodic { n }).then_some(Attractor {
+            recurrence_distance: Some(worst),
+            ..label
+        })
+    }
+
+    /// The smallest `n ≤ testable` whose last `max(SETTLED_REPEATS, 2n)`
+    /// points each repeat the point `n` earlier within the tolerance, the
+    /// distances not growing; with the largest distance.
+    fn repeating(&self, j: usize) -> Option<(usize, f64)> {
+        let (dim, angles, tol) = (self.dim, &self.cs.angle_components, self.cs.tolerance);
+        let len = j + 1;
+        for n in 1..=self.testable {
+            let window = SETTLED_REPEATS.max(2 * n);
+            if len < window + n {
+                return None;
+            }
+            // Newest first, so most candidates fail at the first comparison.
+            let (mut newer, mut older) = (0.0, 0.0);
+            let mut repeats = true;
+            for (age, i) in (len - window..len).rev().enumerate() {
+                let d = distance(
+                    Self::row(&self.wrapped, dim, i),
+                    Self::row(&self.wrapped, dim, i - n),
+                    angles,
+                );
+                if !(d <= tol) {
+                    repeats = false;
+                    break;
+                }
+                if age < window / 2 {
+                    newer = f64::max(newer, d);
+                } else {
+                    older = f64::max(older, d);
+                }
+            }
+            if !repeats {
+                continue;
+            }
+            // A settling orbit contracts; a near-repeat that drifts away grows.
+            if newer > older {
+                return None;
+            }
+            return Some((n, older));
+        }
+        None
+    }
+
+    /// Whole turns of every angle component over `n` periods, the same at
+    /// every point of the window (`None` if they differ).
+    fn whole_turns(&self, j: usize, n: usize) -> Option<Vec<f64>> {
+        let (dim, angles) = (self.dim, &self.cs.angle_components);
+        let window = SETTLED_REPEATS.max(2 * n);
+        let mut turns = Vec::with_capacity(angles.len());
+        for &a in angles {
+            let m = |i: usize| {
+                ((self.unwrapped[i * dim + a] - self.unwrapped[(i - n) * dim + a]) / TAU).round()
+            };
+            let m_j = m(j);
+            if (j + 1 - window..=j).any(|i| m(i) != m_j) {
+                return None;
+            }
+            turns.push(m_j);
+        }
+        Some(turns)
+    }
+
+    /// The label of the full horizon's tail, its points after `j` continued on
+    /// the period-`n` cycle that ends at `j` (angles advanced by `turns`
+    /// whole turns per cycle).
+    fn extrapolated_label(&self, j: usize, n: usize, turns: &[f64]) -> Result<Attractor> {
+        let dim = self.dim;
+        let first = self.settings.transient_periods;
+        let cap = first + self.settings.tail_periods - 1;
+        let position_turns = self
+            .cs
+            .angle_components
+            .iter()
+            .position(|&a| a == self.piece.position)
+            .map_or(0.0, |i| turns[i]);
+        let mut times = Vec::with_capacity(cap + 1 - first);
+        let mut points = Vec::with_capacity(cap + 1 - first);
+        let mut position = Vec::with_capacity(cap + 1 - first);
+        for k in first..=cap {
+            times.push(k as f64 * self.period);
+            let (source, cycles) = if k <= j {
+                (k, 0)
+            } else {
+                (j + 1 - n + (k - j - 1) % n, (k - j - 1) / n + 1)
+            };
+            points.push(Self::row(&self.wrapped, dim, source));
+            position.push(
+                self.unwrapped[source * dim + self.piece.position]
+                    + cycles as f64 * position_turns * TAU,
+            );
+        }
+        label_tail(
+            &times,
+            &points,
+            &position,
+            self.period,
+            self.coordinate,
+            self.cs,
+            self.settings,
+            (j, StopReason::Periodic),
+        )
+    }
+}
+
+/// One run: its attractor, or the error and the last section point reached.
+fn attractor_run<S: System>(
+    system: &S,
+    y0: &[f64],
+    piece: Piece,
+    coordinate: Coordinate,
+    settings: &BasinSettings,
+) -> std::result::Result<Attractor, (Error, usize)> {
+    let period = system
+        .forcing_period()
+        .ok_or_else(|| (Error::invalid("system", "unforced", "a periodically forced system"), 0))?;
+    let (cs, testable) = classify_settings(system.angle_indices(), settings);
+    let cap = settings.transient_periods + settings.tail_periods - 1;
+    let mut reached = 0;
+    if !settings.early_stop {
+        let section = stroboscopic_section_observed(
+            system,
+            0.0,
+            y0,
+            &settings.section_settings(period),
+            None,
+            &mut |k, _| {
+                reached = k;
+                ControlFlow::Continue(())
+            },
+        )
+        .map_err(|e| (e, reached))?;
+        let points: Vec<&[f64]> = (0..section.len()).map(|k| section.point(k)).collect();
+        let position: Vec<f64> = section
+            .unwrapped
+            .chunks(section.dim)
+            .map(|row| row[piece.position])
+            .collect();
+        return label_tail(
+            &section.times,
+            &points,
+            &position,
+            period,
+            coordinate,
+            &cs,
+            settings,
+            (cap, StopReason::Cap),
+        )
+        .map_err(|e| (e, cap));
+    }
+    let mut settling = Settling {
+        period,
+        piece,
+        coordinate,
+        cs: &cs,
+        settings,
+        testable,
+        dim: system.dim(),
+        unwrapped: Vec::with_capacity((cap + 1) * system.dim()),
+        wrapped: Vec::with_capacity((cap + 1) * system.dim()),
+    };
+    let mut settled = None;
+    let full = SectionSettings {
+        transient: 0.0,
+        ..settings.section_settings(period)
+    };
+    let section = stroboscopic_section_observed(system, 0.0, y0, &full, None, &mut |k, y| {
+        reached = k;
+        settled = settling.push(k, y);
+        if settled.is_some() {
+            ControlFlow::Break(())
+        } else {
+            ControlFlow::Continue(())
+        }
+    })
+    .map_err(|e| (e, reached))?;
+    if let Some(a) = settled {
+        return Ok(a);
+    }
+    // The cap: the tail's points are those of the full run, bit for bit.
+    let first = settings.transient_periods;
+    let points: Vec<&[f64]> = (first..section.len()).map(|k| section.point(k)).collect();
+    let position: Vec<f64> = section.unwrapped[first * section.dim..]
+        .chunks(section.dim)
+        .map(|row| row[piece.position])
+        .collect();
+    label_tail(
+        &section.times[first..],
+        &points,
+        &position,
+        period,
+        coordinate,
+        &cs,
+        settings,
+        (cap, StopReason::Cap),
+    )
+    .map_err(|e| (e, cap))
+}
+
+/// Label the attractor `system` reaches from `y0` (cheap: section + period
+/// search + winding of the position component `piece.position`, or its mean
+/// for a length). With [`BasinSettings::early_stop`], the run ends as soon as
+/// its section has settled on a periodic orbit (the module docs' rule).
+///
+/// # Errors
+/// [`Error::InvalidParameter`] for bad settings or an unforced system; integration failures.
+pub fn attractor_of<S: System>(
+    system: &S,
+    y0: &[f64],
+    piece: Piece,
+    coordinate: Coordinate,
+    settings: &BasinSettings,
+) -> Result<Attractor> {
+    attractor_run(system, y0, piece, coordinate, settings).map_err(|(e, _)| e)
 }
 
 /// One grid cell.
@@ -474,20 +821,20 @@ pub fn basin_map<M: SplitSystem>(
             let (i, j) = (idx % thetas.len(), idx / thetas.len());
             let (theta0, omega0) = (thetas[i], omegas[j]);
             let mut failures = 0;
-            let mut run = |r: Result<Attractor>| {
-                r.unwrap_or_else(|_| {
+            let mut run = |r: std::result::Result<Attractor, (Error, usize)>| {
+                r.unwrap_or_else(|(_, reached)| {
                     failures += 1;
-                    Attractor::failed()
+                    Attractor::failed(reached)
                 })
             };
-            let r = run(attractor_of(
+            let r = run(attractor_run(
                 &reference,
                 &parameters.reference_start(theta0, omega0),
                 layout.reference,
                 layout.coordinate,
                 settings,
             ));
-            let h = run(attractor_of(
+            let h = run(attractor_run(
                 &hybrid,
                 &hybrid.rigid_start(theta0, omega0),
                 layout.computed,
@@ -628,6 +975,8 @@ mod tests {
                 direction,
                 turns_per_period: 0.0,
                 recurrence_distance: None,
+                stopped_at: 0,
+                stop_reason: StopReason::Cap,
             }
             .label()
         };
@@ -783,6 +1132,215 @@ mod tests {
         let (e2, e2h) = (e2.last().unwrap(), e2h.last().unwrap());
         assert!(e2 > 1.0 && e2 < 1.6, "E2(1000) = {e2}");
         assert!(e2h < 0.5, "E2h(1000) = {e2h}");
+    }
+
+    /// The settings of the early-stop tests: the showcase map's horizons.
+    fn stopping() -> BasinSettings {
+        BasinSettings {
+            transient_periods: 100,
+            tail_periods: 80,
+            early_stop: true,
+            ..BasinSettings::default()
+        }
+    }
+
+    /// Feed a made-up section of `(θ, θ′)` points (θ unwrapped) to the
+    /// settled-orbit test; the first point where it stops, and its label.
+    fn first_stop(settings: &BasinSettings, points: &[[f64; 2]]) -> Option<Attractor> {
+        let (cs, testable) = classify_settings(vec![0], settings);
+        let mut settling = Settling {
+            period: TAU,
+            piece: P_REF,
+            coordinate: Coordinate::Angle,
+            cs: &cs,
+            settings,
+            testable,
+            dim: 2,
+            unwrapped: Vec::new(),
+            wrapped: Vec::new(),
+        };
+        points
+            .iter()
+            .enumerate()
+            .find_map(|(k, p)| settling.push(k, p))
+    }
+
+    #[test]
+    fn a_contracting_periodic_section_stops_with_the_label_of_its_tail() {
+        let s = stopping();
+        // A period-2 rotation, one turn per two periods, its error shrinking by 0.8 a period.
+        let orbit = |k: usize| {
+            let e = 0.5 * 0.8f64.powi(k as i32);
+            [
+                PI * k as f64 + 0.3 * (k % 2) as f64 + e,
+                2.0 + 0.1 * (k % 2) as f64 - e,
+            ]
+        };
+        let points: Vec<[f64; 2]> = (0..180).map(orbit).collect();
+        let a = first_stop(&s, &points).expect("settles");
+        assert_eq!(a.label(), "P2 +");
+        assert_eq!(a.stop_reason, StopReason::Periodic);
+        // |x_k − x_{k−2}| = 0.5·0.8^(k−2)·(1 − 0.8²) ≤ 1e-4 from k = 36 on;
+        // 48 such repeats in a row end at k = 36 + 47.
+        let first_repeat = (2..)
+            .find(|&k| 0.5 * 0.8f64.powi(k - 2) * (1.0 - 0.64) <= 1e-4)
+            .unwrap() as usize;
+        assert_eq!(first_repeat, 36);
+        assert_eq!(a.stopped_at, first_repeat + SETTLED_REPEATS - 1);
+        assert!((a.turns_per_period - 0.5).abs() < 0.01, "{a:?}");
+        assert!(a.recurrence_distance.unwrap() <= 1e-4);
+        // The label the full horizon gives the same section, run to the cap.
+        let wrapped: Vec<[f64; 2]> = points
+            .iter()
+            .map(|p| [crate::analysis::wrap_angle(p[0]), p[1]])
+            .collect();
+        let tail_points: Vec<&[f64]> = wrapped[100..180].iter().map(|p| &p[..]).collect();
+        let times: Vec<f64> = (100..180).map(|k| k as f64 * TAU).collect();
+        let position: Vec<f64> = points[100..180].iter().map(|p| p[0]).collect();
+        let (cs, _) = classify_settings(vec![0], &s);
+        let full = label_tail(
+            &times,
+            &tail_points,
+            &position,
+            TAU,
+            Coordinate::Angle,
+            &cs,
+            &s,
+            (179, StopReason::Cap),
+        )
+        .unwrap();
+        assert_eq!(full.label(), a.label());
+    }
+
+    #[test]
+    fn a_repeating_section_whose_distances_grow_runs_on() {
+        // Period 1, within 1e-4 for a long stretch, but drifting away:
+        // |x_k − x_{k−1}| = 1e-8 · 1.1^k · (1 − 1/1.1) reaches the tolerance at k ≈ 121.
+        let points: Vec<[f64; 2]> = (0..180)
+            .map(|k| [0.3 + 1e-8 * 1.1f64.powi(k), 0.1])
+            .collect();
+        assert!(first_stop(&stopping(), &points).is_none());
+    }
+
+    #[test]
+    fn a_section_that_slips_a_turn_stops_only_once_the_slip_left_the_window() {
+        // A period-1 oscillation whose angle slips one whole turn at k = 20: the
+        // wrapped points repeat throughout, the winding over the slip does not,
+        // so no window holding the slip (k − 1 → k = 20) settles.
+        let points: Vec<[f64; 2]> = (0..180)
+            .map(|k| [0.3 + if k >= 20 { TAU } else { 0.0 }, 0.1])
+            .collect();
+        let a = first_stop(&stopping(), &points).expect("settles after the slip");
+        assert_eq!(a.stopped_at, 20 + SETTLED_REPEATS);
+        assert_eq!(a.label(), "P1 osc");
+        // Without the slip it stops as soon as 48 repeats are there.
+        let still: Vec<[f64; 2]> = (0..180).map(|_| [0.3, 0.1]).collect();
+        assert_eq!(
+            first_stop(&stopping(), &still).unwrap().stopped_at,
+            SETTLED_REPEATS
+        );
+    }
+
+    #[test]
+    fn a_period_the_tail_cannot_show_never_stops_a_run() {
+        // The tail of 80 points tests periods with min(64, 80 − n) ≥ 2n: n ≤ 26.
+        let s = stopping();
+        assert_eq!(classify_settings(vec![0], &s).1, 26);
+        let orbit = |n: usize| -> Vec<[f64; 2]> {
+            (0..180)
+                .map(|k| [0.01 * (k % n) as f64, 0.1 * (k % n) as f64])
+                .collect()
+        };
+        assert!(first_stop(&s, &orbit(27)).is_none());
+        assert_eq!(first_stop(&s, &orbit(26)).unwrap().label(), "P26 osc");
+    }
+
+    /// Old labels, bit for bit: the full-horizon map labels each run from the
+    /// section of the unchanged [`stroboscopic_section`] exactly as before.
+    #[test]
+    fn full_horizon_map_is_bit_identical_to_its_sections_labelled_directly() {
+        use crate::analysis::stroboscopic_section;
+        let p = at(1.114);
+        let s = coarse(3);
+        let map = basin_map(&p, &s, &|_| {}).unwrap();
+        let (r, h) = (p.reference().unwrap(), p.hybrid().unwrap());
+        for c in &map.cells {
+            for (a, y0, sys) in [
+                (&c.reference, vec![c.theta0, c.omega0], 0),
+                (&c.hybrid, h.rigid_start(c.theta0, c.omega0), 1),
+            ] {
+                let section = if sys == 0 {
+                    stroboscopic_section(&r, 0.0, &y0, &s.section_settings(TAU)).unwrap()
+                } else {
+                    stroboscopic_section(&h, 0.0, &y0, &s.section_settings(TAU)).unwrap()
+                };
+                let mut cs = s.classify.clone();
+                cs.angle_components = section.angle_indices.clone();
+                let points: Vec<&[f64]> = (0..section.len()).map(|k| section.point(k)).collect();
+                let d = detect_period(&points, &cs).unwrap();
+                let theta: Vec<f64> = section.unwrapped.chunks(section.dim).map(|r| r[0]).collect();
+                let w = rotation(&section.times, &theta, 1.0)
+                    .unwrap()
+                    .turns_per_forcing_period;
+                assert_eq!(a.turns_per_period.to_bits(), w.to_bits());
+                assert_eq!(a.recurrence_distance.map(f64::to_bits), d.recurrence_distance.map(f64::to_bits));
+                match d.period {
+                    Some(n) => assert_eq!(a.kind, AttractorKind::Periodic { n }),
+                    None => assert!(!a.is_periodic()),
+                }
+                assert_eq!((a.stopped_at, a.stop_reason), (199, StopReason::Cap));
+            }
+        }
+    }
+
+    /// The early stop changes no label of the coarse maps (periodic μ̄ = 0.7,
+    /// coexisting rotations at 1.114, chaotic 1.2); the periodic runs stop
+    /// before the cap, and a run that never settles is the full run's, bit for bit.
+    #[test]
+    fn early_stop_keeps_every_label_of_the_coarse_maps() {
+        for mu_bar in [0.7, 1.114, 1.2] {
+            let p = at(mu_bar);
+            let full = basin_map(&p, &coarse(5), &|_| {}).unwrap();
+            let early = basin_map(
+                &p,
+                &BasinSettings {
+                    early_stop: true,
+                    ..coarse(5)
+                },
+                &|_| {},
+            )
+            .unwrap();
+            assert_eq!(early.categories, full.categories, "μ̄ = {mu_bar}");
+            assert_eq!(early.reference_labels, full.reference_labels, "μ̄ = {mu_bar}");
+            assert_eq!(early.hybrid_labels, full.hybrid_labels, "μ̄ = {mu_bar}");
+            let mut stopped = 0;
+            for (f, e) in full.cells.iter().zip(&early.cells) {
+                for (f, e) in [(&f.reference, &e.reference), (&f.hybrid, &e.hybrid)] {
+                    assert_eq!(f.label(), e.label());
+                    match e.stop_reason {
+                        StopReason::Periodic => {
+                            stopped += 1;
+                            assert!(e.is_periodic());
+                            assert!(e.stopped_at > SETTLED_REPEATS && e.stopped_at < 199);
+                        }
+                        StopReason::Cap => assert_eq!(e, f),
+                        StopReason::Failed => panic!("μ̄ = {mu_bar}: {e:?}"),
+                    }
+                }
+            }
+            let periodic = full
+                .cells
+                .iter()
+                .flat_map(|c| [&c.reference, &c.hybrid])
+                .filter(|a| a.is_periodic())
+                .count();
+            if mu_bar == 1.2 {
+                assert!(periodic < 50, "μ̄ = 1.2 is mostly chaotic");
+            } else {
+                // Every periodic run of these regimes settles before the cap.
+                assert_eq!(stopped, periodic, "μ̄ = {mu_bar}");
+            }
+        }
     }
 
     /// A "chaotic" (non-periodic at this horizon) label at μ̄ = 1.2 is backed by a

@@ -203,6 +203,7 @@ impl Default for ReproduceSettings {
             basin: BasinSettings {
                 n_theta: 21,
                 n_omega: 21,
+                early_stop: true,
                 ..BasinSettings::default()
             },
             basin_mu: 1.114,
@@ -239,6 +240,7 @@ impl ReproduceSettings {
                 n_omega: 7,
                 transient_periods: 100,
                 tail_periods: 80,
+                early_stop: true,
                 ..BasinSettings::default()
             },
             showcase: ShowcaseSettings::quick(),

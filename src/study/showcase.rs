@@ -34,7 +34,8 @@ pub struct ShowcaseSettings {
 impl Default for ShowcaseSettings {
     /// 61 × 21 points (μ̄ step 0.05, Ki step 0.5), each to τ = 1500 after
     /// 300; a 101 × 101 basin map (odd, so that (0, 0) is a cell centre),
-    /// each cell 100 forcing periods of transient and a tail of 80.
+    /// each cell 100 forcing periods of transient and a tail of 80, a run
+    /// stopping once its section has settled ([`BasinSettings::early_stop`]).
     fn default() -> Self {
         ShowcaseSettings {
             mu_bar: (0.5, 3.5, 61),
@@ -46,6 +47,7 @@ impl Default for ShowcaseSettings {
                 n_omega: 101,
                 transient_periods: 100,
                 tail_periods: 80,
+                early_stop: true,
                 ..BasinSettings::default()
             },
             basin_mu: 1.114,
@@ -66,6 +68,7 @@ impl ShowcaseSettings {
                 n_omega: 7,
                 transient_periods: 40,
                 tail_periods: 64,
+                early_stop: true,
                 ..BasinSettings::default()
             },
             basin_mu: 1.114,

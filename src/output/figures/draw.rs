@@ -571,7 +571,7 @@ pub(super) fn e2_levels(values: &[f64]) -> (bool, usize) {
 
 /// The basin map: the attractor reached from each initial state, both systems.
 fn basin_figure(b: &BasinMap<crate::models::Parameters>, caption: &str) -> FigureEntry {
-    let grid = |labels: &[usize]| CategoryGrid {
+    let grid = |labels: &[usize], runs: Vec<&crate::study::basin::Attractor>| CategoryGrid {
         x_extent: b.settings.theta_range,
         y_extent: b.settings.omega_range,
         nx: b.settings.n_theta,
@@ -579,19 +579,28 @@ fn basin_figure(b: &BasinMap<crate::models::Parameters>, caption: &str) -> Figur
         cells: labels.iter().map(|&k| Some(k)).collect(),
         categories: b.categories.clone(),
         colours: Vec::new(),
+        columns: if b.settings.early_stop {
+            super::showcase::stop_columns("", &runs)
+        } else {
+            Vec::new()
+        },
     };
+    let reference = b.cells.iter().map(|c| &c.reference).collect();
+    let hybrid = b.cells.iter().map(|c| &c.hybrid).collect();
     FigureEntry {
         figure: Figure::new(
             "basin",
             format!("Attractor reached from (θ0, θ0′), μ̄ = {}", b.parameters.mu_bar),
             vec![
-                Panel::grid("θ0", "θ0′", grid(&b.reference_labels)).with_title("reference"),
-                Panel::grid("θ0", "θ0′", grid(&b.hybrid_labels)).with_title("hybrid (θc = θp = θ0)"),
+                Panel::grid("θ0", "θ0′", grid(&b.reference_labels, reference))
+                    .with_title("reference"),
+                Panel::grid("θ0", "θ0′", grid(&b.hybrid_labels, hybrid))
+                    .with_title("hybrid (θc = θp = θ0)"),
             ],
         ),
         caption: caption.into(),
         notes: format!(
-            "{}×{} initial states, each run {} forcing periods of transient and classified on the next {} (period detection on the section; \"chaotic\" = no period ≤ {} at this horizon). Same attractor in {:.1} % of the grid; opposite rotation in {:.1} % (the paper's μ̄ = 1.114 case); {} failures. The μ̄ = 1.114 runs of Figs. 7, 8 and 19–20 start at θ0 = −π/2, θ0′ = 0 (rest at the horizontal), one of the states with opposite rotation, chosen because the paper does not give its initial state.",
+            "{}×{} initial states, each run {} forcing periods of transient and classified on the next {} (period detection on the section; \"chaotic\" = no period ≤ {} at this horizon). Same attractor in {:.1} % of the grid; opposite rotation in {:.1} % (the paper's μ̄ = 1.114 case); {} failures. The μ̄ = 1.114 runs of Figs. 7, 8 and 19–20 start at θ0 = −π/2, θ0′ = 0 (rest at the horizontal), one of the states with opposite rotation, chosen because the paper does not give its initial state.{}",
             b.settings.n_theta,
             b.settings.n_omega,
             b.settings.transient_periods,
@@ -599,7 +608,8 @@ fn basin_figure(b: &BasinMap<crate::models::Parameters>, caption: &str) -> Figur
             b.settings.classify.n_max,
             100.0 * b.agreement,
             100.0 * b.opposite_rotation,
-            b.failures
+            b.failures,
+            super::showcase::stop_note(b)
         ),
     }
 }

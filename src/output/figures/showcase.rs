@@ -6,7 +6,7 @@ use crate::models::Parameters;
 use crate::output::plot::cell_edges;
 use crate::output::plot::{CategoryGrid, Figure, Panel};
 use crate::output::study::ERR_LAMBDA1_LEVEL;
-use crate::study::basin::BasinMap;
+use crate::study::basin::{Attractor, BasinMap, StopReason, SETTLED_REPEATS};
 use crate::study::run::Verdict;
 use crate::study::showcase::ShowcaseVerdict;
 
@@ -52,6 +52,7 @@ pub(super) fn verdict_figure(v: &ShowcaseVerdict, caption: &str) -> FigureEntry 
         cells,
         categories: VERDICT_CATEGORIES.iter().map(|s| s.to_string()).collect(),
         colours: crate::output::plot::VERDICT_COLOURS.to_vec(),
+        columns: Vec::new(),
     };
     let total = v.points.len().max(1) as f64;
     let shares: Vec<String> = VERDICT_CATEGORIES
@@ -116,6 +117,15 @@ pub(super) fn rotation_basin_figure(b: &BasinMap<Parameters>, caption: &str) -> 
         cells,
         categories: ROTATION_CATEGORIES.iter().map(|s| s.to_string()).collect(),
         colours: Vec::new(),
+        columns: if b.settings.early_stop {
+            let reference: Vec<&Attractor> = b.cells.iter().map(|c| &c.reference).collect();
+            let hybrid: Vec<&Attractor> = b.cells.iter().map(|c| &c.hybrid).collect();
+            let mut columns = stop_columns("reference_", &reference);
+            columns.extend(stop_columns("hybrid_", &hybrid));
+            columns
+        } else {
+            Vec::new()
+        },
     };
     FigureEntry {
         figure: Figure::single(
@@ -128,12 +138,48 @@ pub(super) fn rotation_basin_figure(b: &BasinMap<Parameters>, caption: &str) -> 
         ),
         caption: caption.into(),
         notes: format!(
-            "{nx} × {ny} rigid initial states; each system run {} forcing periods of transient and classified on the next {} (as the basin map). Both periodic in the same direction: {:.1} %; opposite rotation (the paper's μ̄ = 1.114 case): {:.1} %; {} failed integrations.",
+            "{nx} × {ny} rigid initial states; each system run {} forcing periods of transient and classified on the next {} (as the basin map). Both periodic in the same direction: {:.1} %; opposite rotation (the paper's μ̄ = 1.114 case): {:.1} %; {} failed integrations.{}",
             b.settings.transient_periods,
             b.settings.tail_periods,
             100.0 * b.same_direction,
             100.0 * b.opposite_rotation,
-            b.failures
+            b.failures,
+            stop_note(b)
         ),
     }
+}
+
+/// The CSV columns `<prefix>stopped_at` (forcing periods integrated) and
+/// `<prefix>stop_reason` of a basin map's runs, one per cell.
+pub(super) fn stop_columns(prefix: &str, runs: &[&Attractor]) -> Vec<(String, Vec<String>)> {
+    vec![
+        (
+            format!("{prefix}stopped_at"),
+            runs.iter().map(|a| a.stopped_at.to_string()).collect(),
+        ),
+        (
+            format!("{prefix}stop_reason"),
+            runs.iter().map(|a| a.stop_reason.as_str().to_string()).collect(),
+        ),
+    ]
+}
+
+/// A basin map's sentence on its early stops (empty for full-horizon runs).
+pub(super) fn stop_note<M>(b: &BasinMap<M>) -> String {
+    if !b.settings.early_stop {
+        return String::new();
+    }
+    let runs: Vec<&Attractor> = b.cells.iter().flat_map(|c| [&c.reference, &c.hybrid]).collect();
+    let settled = runs
+        .iter()
+        .filter(|a| a.stop_reason == StopReason::Periodic)
+        .count();
+    let periods: usize = runs.iter().map(|a| a.stopped_at).sum();
+    let cap = b.settings.transient_periods + b.settings.tail_periods - 1;
+    format!(
+        " A run stops once its section has settled: the last {SETTLED_REPEATS} points (at least two periods' worth) each repeat the point n periods earlier within {} with the same whole turns, the distances not growing; it is labelled as its tail continued on that cycle would be. {settled} of {} runs stopped so, on average after {:.1} of {cap} forcing periods (stopped_at, stop_reason in the CSV; reproduce --full-horizon runs every one to the cap).",
+        crate::models::registry::short(b.settings.classify.tolerance),
+        runs.len(),
+        periods as f64 / runs.len().max(1) as f64,
+    )
 }

@@ -179,6 +179,10 @@ pub struct CategoryGrid {
     /// Category colours, one per category; empty: [`PALETTE`] in order.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub colours: Vec<(u8, u8, u8)>,
+    /// Further per-cell data for the CSV only (not drawn): `(column name,
+    /// row-major values, nx · ny of them)`, e.g. where each cell's run stopped.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub columns: Vec<(String, Vec<String>)>,
 }
 
 impl CategoryGrid {
@@ -214,6 +218,17 @@ impl CategoryGrid {
                     "category grid {name} extent ({a}, {b}) is not finite and increasing"
                 ));
             }
+        }
+        if let Some((name, values)) = self
+            .columns
+            .iter()
+            .find(|(_, v)| v.len() != self.cells.len())
+        {
+            return Err(format!(
+                "category grid column {name:?} has {} values, expected one per cell ({})",
+                values.len(),
+                self.cells.len()
+            ));
         }
         if let Some(k) = self
             .cells
@@ -496,10 +511,29 @@ pub fn write_csv(fig: &Figure, path: &Path) -> Result<()> {
 /// one row per finite point. `panel` is the panel's title, or its 1-based
 /// position when untitled; `series` is the series label (or `series<k>`,
 /// 1-based, when unlabelled). For a grid panel each category is a series and
-/// its rows are the centres of its cells. Numbers use Rust's shortest
-/// round-trip formatting; text fields are quoted when they need it.
+/// its rows are the centres of its cells, followed by the grid's further
+/// [`CategoryGrid::columns`] (the header names every column any grid panel
+/// has, in order of appearance; a panel without one leaves it empty). Numbers
+/// use Rust's shortest round-trip formatting; text fields are quoted when
+/// they need it.
 pub fn csv_string(fig: &Figure) -> String {
-    let mut out = String::from("panel,series,x,y\n");
+    let mut extra: Vec<&str> = Vec::new();
+    for panel in &fig.panels {
+        if let PanelKind::Grid(g) = &panel.kind {
+            for (name, _) in &g.columns {
+                if !extra.contains(&name.as_str()) {
+                    extra.push(name);
+                }
+            }
+        }
+    }
+    let mut out = String::from("panel,series,x,y");
+    for name in &extra {
+        out.push(',');
+        out.push_str(&csv_field(name));
+    }
+    out.push('\n');
+    let empty = ",".repeat(extra.len());
     for (p_idx, panel) in fig.panels.iter().enumerate() {
         let panel_name = if panel.title.is_empty() {
             (p_idx + 1).to_string()
@@ -507,10 +541,10 @@ pub fn csv_string(fig: &Figure) -> String {
             panel.title.clone()
         };
         let panel_field = csv_field(&panel_name);
-        let mut row = |series: &str, x: f64, y: f64| {
+        let mut row = |series: &str, x: f64, y: f64, more: &str| {
             if x.is_finite() && y.is_finite() {
                 // Writing to a String cannot fail.
-                let _ = writeln!(out, "{panel_field},{series},{x},{y}");
+                let _ = writeln!(out, "{panel_field},{series},{x},{y}{more}");
             }
         };
         match &panel.kind {
@@ -523,7 +557,7 @@ pub fn csv_string(fig: &Figure) -> String {
                     };
                     let name = csv_field(&name);
                     for &(x, y) in &s.points {
-                        row(&name, x, y);
+                        row(&name, x, y, &empty);
                     }
                 }
             }
@@ -532,9 +566,22 @@ pub fn csv_string(fig: &Figure) -> String {
                     let name = csv_field(cat);
                     for j in 0..g.ny {
                         for i in 0..g.nx {
-                            if g.cells.get(j * g.nx + i) == Some(&Some(k)) {
+                            let cell = j * g.nx + i;
+                            if g.cells.get(cell) == Some(&Some(k)) {
                                 let (x, y) = g.cell_centre(i, j);
-                                row(&name, x, y);
+                                let mut more = String::new();
+                                for column in &extra {
+                                    more.push(',');
+                                    if let Some(v) = g
+                                        .columns
+                                        .iter()
+                                        .find(|(n, _)| n == column)
+                                        .and_then(|(_, v)| v.get(cell))
+                                    {
+                                        more.push_str(&csv_field(v));
+                                    }
+                                }
+                                row(&name, x, y, &more);
                             }
                         }
                     }

@@ -96,6 +96,7 @@ pub(crate) fn grid_figure() -> Figure {
         cells,
         categories: vec!["rotating +".into(), "rotating −".into(), "chaotic".into()],
         colours: Vec::new(),
+        columns: Vec::new(),
     };
     Figure::single(
         "basin",
