@@ -355,6 +355,43 @@ mod tests {
     }
 
     #[test]
+    fn an_observed_section_stopped_early_holds_the_full_sections_points_bit_for_bit() {
+        let sys = forced_pendulum(1.2);
+        let s = SectionSettings {
+            transient: 3.0 * TAU - 1.0,
+            t_end: 40.0 * TAU,
+            ..SectionSettings::default()
+        };
+        let y0 = [0.1, 0.0];
+        let full = stroboscopic_section(&sys, 0.0, &y0, &s).unwrap();
+        let mut seen = Vec::new();
+        let watched = stroboscopic_section_observed(&sys, 0.0, &y0, &s, None, &mut |k, y| {
+            seen.push((k, y.to_vec()));
+            ControlFlow::Continue(())
+        })
+        .unwrap();
+        assert_eq!(watched, full);
+        // Indices count forcing periods from t0; the states are the unwrapped points.
+        assert_eq!(seen.len(), full.len());
+        for (i, (k, y)) in seen.iter().enumerate() {
+            assert_eq!(*k, 3 + i);
+            assert_eq!(&y[..], &full.unwrapped[2 * i..2 * i + 2]);
+        }
+        let stopped = stroboscopic_section_observed(&sys, 0.0, &y0, &s, None, &mut |k, _| {
+            if k == 10 {
+                ControlFlow::Break(())
+            } else {
+                ControlFlow::Continue(())
+            }
+        })
+        .unwrap();
+        assert_eq!(stopped.len(), 8);
+        assert_eq!(stopped.times[..], full.times[..8]);
+        assert_eq!(stopped.points[..], full.points[..16]);
+        assert_eq!(stopped.unwrapped[..], full.unwrapped[..16]);
+    }
+
+    #[test]
     fn hyperplane_section_of_a_periodic_orbit_lies_on_the_plane_once_per_period() {
         // μ̄ = 0.7 settles on a period-1 orbit; the plane θ′ = 0 (rising) is crossed
         // once per forcing period, and the crossings repeat.

@@ -177,7 +177,7 @@ pub(super) fn stop_note<M>(b: &BasinMap<M>) -> String {
     let periods: usize = runs.iter().map(|a| a.stopped_at).sum();
     let cap = b.settings.transient_periods + b.settings.tail_periods - 1;
     format!(
-        " A run stops once its section has settled: the last {SETTLED_REPEATS} points (at least two periods' worth) each repeat the point n periods earlier within {} with the same whole turns, the distances not growing; it is labelled as its tail continued on that cycle would be. {settled} of {} runs stopped so, on average after {:.1} of {cap} forcing periods (stopped_at, stop_reason in the CSV; reproduce --full-horizon runs every one to the cap).",
+        " A run stops once its section has settled: each of its last max({SETTLED_REPEATS}, 2n) points repeats the point n periods earlier within {}, with the same whole turns, the distances not growing; it is labelled as its tail continued on that period-n cycle would be. {settled} of {} runs stopped so, on average after {:.1} of {cap} forcing periods (stopped_at, stop_reason in the CSV; reproduce --full-horizon runs every one to the cap).",
         crate::models::registry::short(b.settings.classify.tolerance),
         runs.len(),
         periods as f64 / runs.len().max(1) as f64,
