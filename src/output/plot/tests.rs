@@ -152,6 +152,46 @@ fn read_csv(path: &Path) -> Vec<(String, String, f64, f64)> {
 }
 
 #[test]
+fn a_grid_s_further_columns_follow_each_cell_in_the_csv() {
+    let grid = |columns| CategoryGrid {
+        x_extent: (0.0, 2.0),
+        y_extent: (0.0, 1.0),
+        nx: 2,
+        ny: 1,
+        cells: vec![Some(1), Some(0)],
+        categories: vec!["a".into(), "b, c".into()],
+        colours: Vec::new(),
+        columns,
+    };
+    let fig = |columns| {
+        Figure::new(
+            "cols",
+            "t",
+            vec![
+                Panel::grid("x", "y", grid(columns)).with_title("g"),
+                Panel::xy("x", "y", vec![Series::line("s", vec![(0.5, 1.5)])]),
+            ],
+        )
+    };
+    let with = fig(vec![
+        ("stopped_at".into(), vec!["7".into(), "9".into()]),
+        ("why".into(), vec!["cap".into(), "p,q".into()]),
+    ]);
+    assert_eq!(
+        csv_string(&with),
+        "panel,series,x,y,stopped_at,why\ng,a,1.5,0.5,9,\"p,q\"\ng,\"b, c\",0.5,0.5,7,cap\n2,s,0.5,1.5,,\n"
+    );
+    // Without columns the CSV is the plain four-column one.
+    assert_eq!(
+        csv_string(&fig(Vec::new())),
+        "panel,series,x,y\ng,a,1.5,0.5\ng,\"b, c\",0.5,0.5\n2,s,0.5,1.5\n"
+    );
+    let short = fig(vec![("stopped_at".into(), vec!["7".into()])]);
+    let e = short.validate().unwrap_err();
+    assert!(e.contains("stopped_at") && e.contains("one per cell"), "{e}");
+}
+
+#[test]
 fn line_figure_renders_and_csv_round_trips_finite_values() {
     let dir = tempfile::tempdir().unwrap();
     let fig = line_figure();
