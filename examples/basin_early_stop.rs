@@ -58,7 +58,10 @@ fn main() {
         };
         let (full, t_full) = run(false);
         let (early, t_early) = run(true);
-        println!("CPU: full {t_full:.2} s, early stop {t_early:.2} s, ratio {:.3}", t_early / t_full);
+        println!(
+            "CPU: full {t_full:.2} s, early stop {t_early:.2} s, ratio {:.3}",
+            t_early / t_full
+        );
         cpu_full.push(t_full);
         cpu_early.push(t_early);
         maps = Some((full, early));

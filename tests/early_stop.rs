@@ -19,7 +19,13 @@ fn runs() -> &'static (tempfile::TempDir, PathBuf, PathBuf) {
         let run = |name: &str, extra: &[&str]| {
             let out = dir.path().join(name);
             let o = Command::new(env!("CARGO_BIN_EXE_hybridsim"))
-                .args(["reproduce", "--quick", "--only", "basin,study_basin", "--out"])
+                .args([
+                    "reproduce",
+                    "--quick",
+                    "--only",
+                    "basin,study_basin",
+                    "--out",
+                ])
                 .arg(&out)
                 .args(extra)
                 .output()
@@ -48,7 +54,10 @@ fn rows(csv: &str) -> Vec<(String, Vec<String>)> {
         .map(|l| {
             // No field of these maps is quoted (labels hold no commas).
             let fields: Vec<&str> = l.split(',').collect();
-            (fields[..4].join(","), fields[4..].iter().map(|s| s.to_string()).collect())
+            (
+                fields[..4].join(","),
+                fields[4..].iter().map(|s| s.to_string()).collect(),
+            )
         })
         .collect()
 }
@@ -57,7 +66,10 @@ fn rows(csv: &str) -> Vec<(String, Vec<String>)> {
 fn early_stop_labels_every_cell_of_the_quick_basin_maps_as_the_full_horizon() {
     let (_, early, full) = runs();
     for id in ["basin", "study_basin"] {
-        let (e, f) = (read(early, &format!("{id}.csv")), read(full, &format!("{id}.csv")));
+        let (e, f) = (
+            read(early, &format!("{id}.csv")),
+            read(full, &format!("{id}.csv")),
+        );
         let (e, f) = (rows(&e), rows(&f));
         assert_eq!(e.len(), f.len(), "{id}");
         assert!(e.len() >= 49, "{id}: {} rows", e.len());
@@ -142,7 +154,10 @@ fn full_horizon_writes_the_basin_data_as_without_the_early_stop() {
     assert!(!read(full, "results.json").contains("early_stop"));
     for path in ["/settings/basin", "/settings/showcase/basin"] {
         let map = e.pointer_mut(path).unwrap().as_object_mut().unwrap();
-        assert_eq!(map.remove("early_stop"), Some(serde_json::Value::Bool(true)));
+        assert_eq!(
+            map.remove("early_stop"),
+            Some(serde_json::Value::Bool(true))
+        );
     }
     assert_eq!(e, f);
 }

@@ -36,8 +36,8 @@ pub use norms::{
 };
 pub use poincare::{
     hyperplane_section, stroboscopic_section, stroboscopic_section_interruptible,
-    stroboscopic_section_observed, Hyperplane,
-    HyperplaneSection, SectionSettings, StroboscopicSection,
+    stroboscopic_section_observed, Hyperplane, HyperplaneSection, SectionSettings,
+    StroboscopicSection,
 };
 pub use proportion::{wilson_interval, WILSON_Z_95};
 pub use tracking::{tracking_indicators, TrackingIndicators};

@@ -233,7 +233,9 @@ pub fn sample_at_interruptible(
     times: &[f64],
     interrupt: Option<&AtomicBool>,
 ) -> Result<Option<Trajectory>, IntegrationError> {
-    sample_at_observed(stepper, times, interrupt, &mut |_, _| ControlFlow::Continue(()))
+    sample_at_observed(stepper, times, interrupt, &mut |_, _| {
+        ControlFlow::Continue(())
+    })
 }
 
 /// [`sample_at_interruptible`] that shows each sample `(t, y)` to `observe`

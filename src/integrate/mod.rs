@@ -45,8 +45,7 @@ use serde::{Deserialize, Serialize};
 pub(crate) use driver::check_pace;
 pub use driver::{
     ensure_reachable, integrate_to, sample_at, sample_at_interruptible, sample_at_observed,
-    stroboscopic_times,
-    uniform_times, Trajectory,
+    stroboscopic_times, uniform_times, Trajectory,
 };
 pub use events::{find_events, locate_events, Crossing, Event, EventAction};
 

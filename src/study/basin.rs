@@ -378,11 +378,13 @@ impl Attractor {
 ///
 /// Why 48: a near-repeat that is not an attractor (a passage by a periodic
 /// saddle, the slow drift of a long transient) stays within the tolerance for
-/// a few periods only; 48 in a row — three quarters of the classification's
-/// window `M = 64` — with distances that do not grow is the evidence the
-/// classification itself accepts, on fewer points. On the maps of
-/// `reproduce` (41 × 41 cells at μ̄ = 1.114 and 0.7 checked against full runs)
-/// no cell stopped this way changes its label.
+/// a few periods only, while the pendulums' periodic orbits, once within it,
+/// contract to the solver's noise; 48 repeats in a row — three quarters of
+/// the classification's window `M = 64` — with distances that do not grow are
+/// the evidence the classification itself accepts, on fewer points. Checked
+/// against full runs cell by cell, no label changed: 15 × 15 maps at μ̄ = 0.7,
+/// 0.9, 1.05, 1.2, 1.3, 1.5, 2.2 and 3 (100 + 80 periods), the 21 × 21 map
+/// of `reproduce` at μ̄ = 1.114 (200 + 128) and the quick maps.
 pub const SETTLED_REPEATS: usize = 48;
 
 /// How the section's period search is set up for `system`, and the largest
@@ -392,7 +394,9 @@ fn classify_settings(angles: Vec<usize>, settings: &BasinSettings) -> (ClassifyS
     let mut cs = settings.classify.clone();
     cs.angle_components = angles;
     let testable = (1..=cs.n_max)
-        .take_while(|&n| n < settings.tail_periods && cs.tail.min(settings.tail_periods - n) >= 2 * n)
+        .take_while(|&n| {
+            n < settings.tail_periods && cs.tail.min(settings.tail_periods - n) >= 2 * n
+        })
         .last()
         .unwrap_or(0);
     (cs, testable)
@@ -598,9 +602,12 @@ fn attractor_run<S: System>(
     coordinate: Coordinate,
     settings: &BasinSettings,
 ) -> std::result::Result<Attractor, (Error, usize)> {
-    let period = system
-        .forcing_period()
-        .ok_or_else(|| (Error::invalid("system", "unforced", "a periodically forced system"), 0))?;
+    let period = system.forcing_period().ok_or_else(|| {
+        (
+            Error::invalid("system", "unforced", "a periodically forced system"),
+            0,
+        )
+    })?;
     let (cs, testable) = classify_settings(system.angle_indices(), settings);
     let cap = settings.transient_periods + settings.tail_periods - 1;
     let mut reached = 0;
@@ -1278,12 +1285,19 @@ mod tests {
                 cs.angle_components = section.angle_indices.clone();
                 let points: Vec<&[f64]> = (0..section.len()).map(|k| section.point(k)).collect();
                 let d = detect_period(&points, &cs).unwrap();
-                let theta: Vec<f64> = section.unwrapped.chunks(section.dim).map(|r| r[0]).collect();
+                let theta: Vec<f64> = section
+                    .unwrapped
+                    .chunks(section.dim)
+                    .map(|r| r[0])
+                    .collect();
                 let w = rotation(&section.times, &theta, 1.0)
                     .unwrap()
                     .turns_per_forcing_period;
                 assert_eq!(a.turns_per_period.to_bits(), w.to_bits());
-                assert_eq!(a.recurrence_distance.map(f64::to_bits), d.recurrence_distance.map(f64::to_bits));
+                assert_eq!(
+                    a.recurrence_distance.map(f64::to_bits),
+                    d.recurrence_distance.map(f64::to_bits)
+                );
                 match d.period {
                     Some(n) => assert_eq!(a.kind, AttractorKind::Periodic { n }),
                     None => assert!(!a.is_periodic()),
@@ -1311,7 +1325,10 @@ mod tests {
             )
             .unwrap();
             assert_eq!(early.categories, full.categories, "μ̄ = {mu_bar}");
-            assert_eq!(early.reference_labels, full.reference_labels, "μ̄ = {mu_bar}");
+            assert_eq!(
+                early.reference_labels, full.reference_labels,
+                "μ̄ = {mu_bar}"
+            );
             assert_eq!(early.hybrid_labels, full.hybrid_labels, "μ̄ = {mu_bar}");
             let mut stopped = 0;
             for (f, e) in full.cells.iter().zip(&early.cells) {

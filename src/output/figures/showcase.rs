@@ -159,7 +159,9 @@ pub(super) fn stop_columns(prefix: &str, runs: &[&Attractor]) -> Vec<(String, Ve
         ),
         (
             format!("{prefix}stop_reason"),
-            runs.iter().map(|a| a.stop_reason.as_str().to_string()).collect(),
+            runs.iter()
+                .map(|a| a.stop_reason.as_str().to_string())
+                .collect(),
         ),
     ]
 }
@@ -169,7 +171,11 @@ pub(super) fn stop_note<M>(b: &BasinMap<M>) -> String {
     if !b.settings.early_stop {
         return String::new();
     }
-    let runs: Vec<&Attractor> = b.cells.iter().flat_map(|c| [&c.reference, &c.hybrid]).collect();
+    let runs: Vec<&Attractor> = b
+        .cells
+        .iter()
+        .flat_map(|c| [&c.reference, &c.hybrid])
+        .collect();
     let settled = runs
         .iter()
         .filter(|a| a.stop_reason == StopReason::Periodic)

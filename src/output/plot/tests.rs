@@ -188,7 +188,10 @@ fn a_grid_s_further_columns_follow_each_cell_in_the_csv() {
     );
     let short = fig(vec![("stopped_at".into(), vec!["7".into()])]);
     let e = short.validate().unwrap_err();
-    assert!(e.contains("stopped_at") && e.contains("one per cell"), "{e}");
+    assert!(
+        e.contains("stopped_at") && e.contains("one per cell"),
+        "{e}"
+    );
 }
 
 #[test]
