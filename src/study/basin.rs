@@ -482,6 +482,10 @@ impl Settling<'_> {
         for &a in angles {
             self.wrapped[k * self.dim + a] = wrap_angle(y[a]);
         }
+        // The last point is the cap: the run is labelled from its tail as a full run.
+        if k + 1 >= self.settings.transient_periods + self.settings.tail_periods {
+            return None;
+        }
         let (n, worst) = self.repeating(k)?;
         let turns = self.whole_turns(k, n)?;
         let label = self.extrapolated_label(k, n, &turns).ok()?;
