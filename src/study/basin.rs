@@ -598,23 +598,22 @@ impl Settling<'_> {
     }
 }
 
-/// One run: its attractor, or the error and the last section point reached.
+/// One run's attractor; `reached` is set to the last section point reached
+/// (where a failed integration stopped).
 fn attractor_run<S: System>(
     system: &S,
     y0: &[f64],
     piece: Piece,
     coordinate: Coordinate,
     settings: &BasinSettings,
-) -> std::result::Result<Attractor, (Error, usize)> {
-    let period = system.forcing_period().ok_or_else(|| {
-        (
-            Error::invalid("system", "unforced", "a periodically forced system"),
-            0,
-        )
-    })?;
+    reached: &mut usize,
+) -> Result<Attractor> {
+    *reached = 0;
+    let period = system
+        .forcing_period()
+        .ok_or_else(|| Error::invalid("system", "unforced", "a periodically forced system"))?;
     let (cs, testable) = classify_settings(system.angle_indices(), settings);
     let cap = settings.transient_periods + settings.tail_periods - 1;
-    let mut reached = 0;
     if !settings.early_stop {
         let section = stroboscopic_section_observed(
             system,
@@ -623,11 +622,10 @@ fn attractor_run<S: System>(
             &settings.section_settings(period),
             None,
             &mut |k, _| {
-                reached = k;
+                *reached = k;
                 ControlFlow::Continue(())
             },
-        )
-        .map_err(|e| (e, reached))?;
+        )?;
         let points: Vec<&[f64]> = (0..section.len()).map(|k| section.point(k)).collect();
         let position: Vec<f64> = section
             .unwrapped
@@ -643,8 +641,7 @@ fn attractor_run<S: System>(
             &cs,
             settings,
             (cap, StopReason::Cap),
-        )
-        .map_err(|e| (e, cap));
+        );
     }
     let mut settling = Settling {
         period,
@@ -663,15 +660,14 @@ fn attractor_run<S: System>(
         ..settings.section_settings(period)
     };
     let section = stroboscopic_section_observed(system, 0.0, y0, &full, None, &mut |k, y| {
-        reached = k;
+        *reached = k;
         settled = settling.push(k, y);
         if settled.is_some() {
             ControlFlow::Break(())
         } else {
             ControlFlow::Continue(())
         }
-    })
-    .map_err(|e| (e, reached))?;
+    })?;
     if let Some(a) = settled {
         return Ok(a);
     }
@@ -692,7 +688,6 @@ fn attractor_run<S: System>(
         settings,
         (cap, StopReason::Cap),
     )
-    .map_err(|e| (e, cap))
 }
 
 /// Label the attractor `system` reaches from `y0` (cheap: section + period
@@ -709,7 +704,7 @@ pub fn attractor_of<S: System>(
     coordinate: Coordinate,
     settings: &BasinSettings,
 ) -> Result<Attractor> {
-    attractor_run(system, y0, piece, coordinate, settings).map_err(|(e, _)| e)
+    attractor_run(system, y0, piece, coordinate, settings, &mut 0)
 }
 
 /// One grid cell.
@@ -832,26 +827,35 @@ pub fn basin_map<M: SplitSystem>(
             let (i, j) = (idx % thetas.len(), idx / thetas.len());
             let (theta0, omega0) = (thetas[i], omegas[j]);
             let mut failures = 0;
-            let mut run = |r: std::result::Result<Attractor, (Error, usize)>| {
-                r.unwrap_or_else(|(_, reached)| {
+            let mut reached = 0;
+            let mut run = |r: Result<Attractor>, reached: usize| {
+                r.unwrap_or_else(|_| {
                     failures += 1;
                     Attractor::failed(reached)
                 })
             };
-            let r = run(attractor_run(
-                &reference,
-                &parameters.reference_start(theta0, omega0),
-                layout.reference,
-                layout.coordinate,
-                settings,
-            ));
-            let h = run(attractor_run(
-                &hybrid,
-                &hybrid.rigid_start(theta0, omega0),
-                layout.computed,
-                layout.coordinate,
-                settings,
-            ));
+            let r = run(
+                attractor_run(
+                    &reference,
+                    &parameters.reference_start(theta0, omega0),
+                    layout.reference,
+                    layout.coordinate,
+                    settings,
+                    &mut reached,
+                ),
+                reached,
+            );
+            let h = run(
+                attractor_run(
+                    &hybrid,
+                    &hybrid.rigid_start(theta0, omega0),
+                    layout.computed,
+                    layout.coordinate,
+                    settings,
+                    &mut reached,
+                ),
+                reached,
+            );
             let n = done.fetch_add(1, Ordering::Relaxed) + 1;
             progress(n as f64 / total as f64);
             (
