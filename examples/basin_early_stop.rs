@@ -1,9 +1,10 @@
 //! A basin map run with and without the early stop, side by side: labels
 //! compared cell by cell, stop points and CPU time of each.
 //!
-//! `basin_early_stop MU N TRANSIENT TAIL [ROUNDS]` runs an N × N map at μ̄ = MU
-//! (θ0 ∈ [−π, π], θ0′ ∈ [−3, 3]) ROUNDS times each way, alternating, on one
-//! thread, and prints the CPU seconds of every run and their ratio.
+//! `basin_early_stop MU N TRANSIENT TAIL [ROUNDS] [early-first]` runs an N × N
+//! map at μ̄ = MU (θ0 ∈ [−π, π], θ0′ ∈ [−3, 3]) ROUNDS times each way,
+//! alternating (the full horizon first unless `early-first`), on one thread,
+//! and prints the CPU seconds of every run and their ratio.
 //! `study_basin` is `1.114 101 100 80`; `reproduce`'s `basin` is `1.114 21 200 128`.
 use hybridsim::models::Parameters;
 use hybridsim::study::basin::{basin_map, BasinSettings, StopReason};
@@ -32,6 +33,7 @@ fn main() {
     let transient: usize = arg(3, 100);
     let tail: usize = arg(4, 80);
     let rounds: usize = arg(5, 1);
+    let early_first = std::env::args().nth(6).as_deref() == Some("early-first");
     let p = Parameters {
         mu_bar: mu,
         ..Parameters::default()
@@ -56,8 +58,13 @@ fn main() {
             let m = pool.install(|| basin_map(&p, &settings(early), &|_| {}).unwrap());
             (m, cpu() - t)
         };
-        let (full, t_full) = run(false);
-        let (early, t_early) = run(true);
+        let ((full, t_full), (early, t_early)) = if early_first {
+            let early = run(true);
+            (run(false), early)
+        } else {
+            let full = run(false);
+            (full, run(true))
+        };
         println!(
             "CPU: full {t_full:.2} s, early stop {t_early:.2} s, ratio {:.3}",
             t_early / t_full
