@@ -1270,8 +1270,8 @@ mod tests {
         assert_eq!(first_stop(&s, &orbit(26)).unwrap().label(), "P26 osc");
     }
 
-    /// Old labels, bit for bit: the full-horizon map labels each run from the
-    /// section of the unchanged [`stroboscopic_section`] exactly as before.
+    /// Bit for bit: the full-horizon map labels each run from the section
+    /// [`stroboscopic_section`] gives, by the period search and winding alone.
     #[test]
     fn full_horizon_map_is_bit_identical_to_its_sections_labelled_directly() {
         use crate::analysis::stroboscopic_section;
