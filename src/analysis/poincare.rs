@@ -8,12 +8,13 @@ pub use super::angle::wrap_angle;
 use crate::error::{Error, Result};
 use crate::integrate::events::{find_events, Crossing};
 use crate::integrate::{
-    make_stepper, sample_at_interruptible, Solver, StepStats, StepperOptions, Tolerances,
+    make_stepper, sample_at_observed, Solver, StepStats, StepperOptions, Tolerances,
 };
 use crate::system::System;
 use serde::{Deserialize, Serialize};
 #[cfg(test)]
 use std::f64::consts::{PI, TAU};
+use std::ops::ControlFlow;
 use std::sync::atomic::AtomicBool;
 
 /// Settings of a stroboscopic section.
@@ -110,6 +111,28 @@ pub fn stroboscopic_section_interruptible<S: System>(
     settings: &SectionSettings,
     interrupt: Option<&AtomicBool>,
 ) -> Result<StroboscopicSection> {
+    stroboscopic_section_observed(system, t0, y0, settings, interrupt, &mut |_, _| {
+        ControlFlow::Continue(())
+    })
+}
+
+/// [`stroboscopic_section_interruptible`] that shows each section point to
+/// `observe` as it is reached: its index `k` (the point at `τ_k = t0 + k·2π/Ω`)
+/// and the state, angles **unwrapped**. [`ControlFlow::Break`] ends the run
+/// there: the section returned holds the points up to and including that one,
+/// each bit-identical to the same point of the full run (the steps do not
+/// depend on the observer).
+///
+/// # Errors
+/// As [`stroboscopic_section_interruptible`].
+pub fn stroboscopic_section_observed<S: System>(
+    system: &S,
+    t0: f64,
+    y0: &[f64],
+    settings: &SectionSettings,
+    interrupt: Option<&AtomicBool>,
+    observe: &mut dyn FnMut(usize, &[f64]) -> ControlFlow<()>,
+) -> Result<StroboscopicSection> {
     let period = system
         .forcing_period()
         .ok_or_else(|| Error::invalid("system", "unforced", "a periodically forced system"))?;
@@ -150,9 +173,18 @@ pub fn stroboscopic_section_interruptible<S: System>(
         ..StepperOptions::default()
     };
     let mut stepper = make_stepper(settings.solver, system, t0, y0, &[], options)?;
-    let traj =
-        sample_at_interruptible(stepper.as_mut(), &times, interrupt)?.ok_or(Error::Interrupted)?;
     let skip = usize::from(first > 0);
+    let mut seen = 0;
+    let mut observer = |_t: f64, y: &[f64]| {
+        seen += 1;
+        if seen > skip {
+            observe(first + seen - 1 - skip, y)
+        } else {
+            ControlFlow::Continue(())
+        }
+    };
+    let traj = sample_at_observed(stepper.as_mut(), &times, interrupt, &mut observer)?
+        .ok_or(Error::Interrupted)?;
     let dim = system.dim();
     let angle_indices = system.angle_indices();
     let unwrapped: Vec<f64> = traj.y[skip * dim..].to_vec();
@@ -320,6 +352,43 @@ mod tests {
         flag.store(true, std::sync::atomic::Ordering::Relaxed);
         let stopped = stroboscopic_section_interruptible(&sys, 0.0, &y0, &s, Some(&flag));
         assert!(matches!(stopped, Err(Error::Interrupted)), "{stopped:?}");
+    }
+
+    #[test]
+    fn an_observed_section_stopped_early_holds_the_full_sections_points_bit_for_bit() {
+        let sys = forced_pendulum(1.2);
+        let s = SectionSettings {
+            transient: 3.0 * TAU - 1.0,
+            t_end: 40.0 * TAU,
+            ..SectionSettings::default()
+        };
+        let y0 = [0.1, 0.0];
+        let full = stroboscopic_section(&sys, 0.0, &y0, &s).unwrap();
+        let mut seen = Vec::new();
+        let watched = stroboscopic_section_observed(&sys, 0.0, &y0, &s, None, &mut |k, y| {
+            seen.push((k, y.to_vec()));
+            ControlFlow::Continue(())
+        })
+        .unwrap();
+        assert_eq!(watched, full);
+        // Indices count forcing periods from t0; the states are the unwrapped points.
+        assert_eq!(seen.len(), full.len());
+        for (i, (k, y)) in seen.iter().enumerate() {
+            assert_eq!(*k, 3 + i);
+            assert_eq!(&y[..], &full.unwrapped[2 * i..2 * i + 2]);
+        }
+        let stopped = stroboscopic_section_observed(&sys, 0.0, &y0, &s, None, &mut |k, _| {
+            if k == 10 {
+                ControlFlow::Break(())
+            } else {
+                ControlFlow::Continue(())
+            }
+        })
+        .unwrap();
+        assert_eq!(stopped.len(), 8);
+        assert_eq!(stopped.times[..], full.times[..8]);
+        assert_eq!(stopped.points[..], full.points[..16]);
+        assert_eq!(stopped.unwrapped[..], full.unwrapped[..16]);
     }
 
     #[test]

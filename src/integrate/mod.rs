@@ -45,9 +45,9 @@ use serde::{Deserialize, Serialize};
 
 pub(crate) use driver::check_pace;
 pub use driver::{
-    ensure_reachable, integrate_to, sample_at, sample_at_interruptible, step_budget,
-    stroboscopic_times, uniform_times, Trajectory, MIN_STEPS_PER_FORCING_PERIOD, MIN_STEP_BUDGET,
-    STEPS_PER_UNIT_TIME, VELOCITY_BOUND,
+    ensure_reachable, integrate_to, sample_at, sample_at_interruptible, sample_at_observed,
+    step_budget, stroboscopic_times, uniform_times, Trajectory, MIN_STEPS_PER_FORCING_PERIOD,
+    MIN_STEP_BUDGET, STEPS_PER_UNIT_TIME, VELOCITY_BOUND,
 };
 pub use events::{find_events, locate_events, Crossing, Event, EventAction};
 
